@@ -1,0 +1,1 @@
+//! Least-squares critics. Filled in by the foundation issue.

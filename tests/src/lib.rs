@@ -1,0 +1,1 @@
+//! Cross-crate property tests live in `tests/`; this library is empty.
