@@ -1,0 +1,404 @@
+//! Borrowed views of one episode, and their validation.
+//!
+//! Features are stored column by column: the q numbers of phi_t are
+//! `features[t * q..(t + 1) * q]`, which is a column-major q x (T + 1) matrix.
+
+use crate::LstdError;
+
+/// How an episode ended, which decides the bootstrap at its last step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EpisodeEnd {
+    /// The episode reached a terminal state s_T: its value is zero, so phi_T (and rho_T) are
+    /// treated as 0 and nothing is bootstrapped. The numbers passed for phi_T are ignored.
+    Terminal,
+    /// The episode was cut by a time limit: the last transition bootstraps from phi_T, weighted
+    /// by rho_T in the off-policy LSTDQ(lambda) case.
+    Truncated,
+}
+
+/// One episode for LSTDQ(lambda) and off-policy LSTDQ(lambda) (eq. 2-3, Algorithm 1).
+///
+/// - `features`: phi_0 .. phi_T, (T + 1) q numbers, phi_t = `features[t*q..(t+1)*q]`;
+/// - `rewards`: r_1 .. r_T, T numbers;
+/// - `rho` (optional, default all 1: on-policy): rho_0 .. rho_T, T + 1 numbers
+///   (T numbers are accepted for a [`EpisodeEnd::Terminal`] episode, where rho_T is unused);
+/// - `start_weights` (optional, default g_0 = 1 and g_t = 0 after): g_0 .. g_{T-1}.
+#[derive(Debug, Clone, Copy)]
+pub struct QTrajectory<'a> {
+    pub(crate) dim: usize,
+    pub(crate) features: &'a [f64],
+    pub(crate) rewards: &'a [f64],
+    pub(crate) rho: Option<&'a [f64]>,
+    pub(crate) start_weights: Option<&'a [f64]>,
+    pub(crate) end: EpisodeEnd,
+}
+
+impl<'a> QTrajectory<'a> {
+    /// An on-policy episode of feature dimension `dim` (rho = 1, g_0 = 1).
+    pub fn new(dim: usize, features: &'a [f64], rewards: &'a [f64], end: EpisodeEnd) -> Self {
+        Self {
+            dim,
+            features,
+            rewards,
+            rho: None,
+            start_weights: None,
+            end,
+        }
+    }
+
+    /// Per-decision importance ratios rho_t = pi(a_t | s_t) / b(a_t | s_t).
+    pub fn with_rho(mut self, rho: &'a [f64]) -> Self {
+        self.rho = Some(rho);
+        self
+    }
+
+    /// Start weights g_t of quasi-active sampling (eq. 20).
+    pub fn with_start_weights(mut self, start_weights: &'a [f64]) -> Self {
+        self.start_weights = Some(start_weights);
+        self
+    }
+
+    /// The number of transitions T (rewards).
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// True when the trajectory has no transition (it will be rejected).
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+}
+
+/// One episode for off-policy LSTD-Q(lambda) (section 2.4), whose features split into state
+/// features psi(s) (the value part) and advantage features (for NAC, the compatible features
+/// grad log pi(a|s)).
+///
+/// The stacked features are phi~_t = [psi_t; adv_t] and phi-_{t+1} = [psi_{t+1}; 0]; the
+/// difference phi~_t - gamma phi-_{t+1} is *not* weighted by rho_{t+1}, because the next
+/// action has been marginalised out.
+///
+/// - `state_features`: psi_0 .. psi_T, (T + 1) p numbers;
+/// - `advantage_features`: adv_0 .. adv_{T-1}, T m numbers;
+/// - `rewards`: r_1 .. r_T;
+/// - `rho` (optional, default 1): rho_0 .. rho_{T-1};
+/// - `start_weights` (optional, default g_0 = 1): g_0 .. g_{T-1}.
+#[derive(Debug, Clone, Copy)]
+pub struct AdvantageTrajectory<'a> {
+    pub(crate) state_dim: usize,
+    pub(crate) state_features: &'a [f64],
+    pub(crate) advantage_dim: usize,
+    pub(crate) advantage_features: &'a [f64],
+    pub(crate) rewards: &'a [f64],
+    pub(crate) rho: Option<&'a [f64]>,
+    pub(crate) start_weights: Option<&'a [f64]>,
+    pub(crate) end: EpisodeEnd,
+}
+
+impl<'a> AdvantageTrajectory<'a> {
+    /// An on-policy episode with state features of dimension `state_dim` (p) and advantage
+    /// features of dimension `advantage_dim` (m); the critic's dimension is q = p + m.
+    pub fn new(
+        state_dim: usize,
+        state_features: &'a [f64],
+        advantage_dim: usize,
+        advantage_features: &'a [f64],
+        rewards: &'a [f64],
+        end: EpisodeEnd,
+    ) -> Self {
+        Self {
+            state_dim,
+            state_features,
+            advantage_dim,
+            advantage_features,
+            rewards,
+            rho: None,
+            start_weights: None,
+            end,
+        }
+    }
+
+    /// Per-decision importance ratios rho_0 .. rho_{T-1}.
+    pub fn with_rho(mut self, rho: &'a [f64]) -> Self {
+        self.rho = Some(rho);
+        self
+    }
+
+    /// Start weights g_0 .. g_{T-1} of quasi-active sampling (eq. 20).
+    pub fn with_start_weights(mut self, start_weights: &'a [f64]) -> Self {
+        self.start_weights = Some(start_weights);
+        self
+    }
+
+    /// The number of transitions T.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// True when the trajectory has no transition (it will be rejected).
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// The critic dimension q = p + m.
+    pub fn dim(&self) -> usize {
+        self.state_dim + self.advantage_dim
+    }
+}
+
+/// What the backward-view recursion needs of a trajectory, whatever its feature layout.
+/// Implemented by the two validated views; the recursion is monomorphised for each.
+pub(crate) trait SampleSource {
+    /// Number of transitions T.
+    fn len(&self) -> usize;
+    /// rho_t for t < T.
+    fn rho(&self, t: usize) -> f64;
+    /// g_t for t < T.
+    fn start_weight(&self, t: usize) -> f64;
+    /// r_{t+1}.
+    fn reward(&self, t: usize) -> f64;
+    /// Writes the features the trace accumulates at step t (phi_t, or phi~_t).
+    fn write_current(&self, t: usize, out: &mut [f64]);
+    /// Writes the temporal difference of features at step t: phi_t - gamma rho_{t+1} phi_{t+1},
+    /// or phi~_t - gamma phi-_{t+1}, with the episode-end convention applied.
+    fn write_difference(&self, t: usize, gamma: f64, out: &mut [f64]);
+    /// The Euclidean norm of the current features at step t (for the overflow bound).
+    fn current_norm(&self, t: usize) -> f64;
+}
+
+/// A [`QTrajectory`] that passed validation.
+pub(crate) struct ValidQ<'a>(QTrajectory<'a>);
+
+/// An [`AdvantageTrajectory`] that passed validation.
+pub(crate) struct ValidAdvantage<'a>(AdvantageTrajectory<'a>);
+
+fn check_len(
+    trajectory: usize,
+    what: &'static str,
+    expected: usize,
+    found: usize,
+) -> Result<(), LstdError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(LstdError::DimensionMismatch {
+            trajectory,
+            what,
+            expected,
+            found,
+        })
+    }
+}
+
+fn check_finite(
+    trajectory: usize,
+    what: &'static str,
+    values: &[f64],
+    width: usize,
+) -> Result<(), LstdError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(LstdError::NonFinite {
+            trajectory,
+            step: i / width.max(1),
+            what,
+            value: values[i],
+        }),
+    }
+}
+
+fn check_rho(trajectory: usize, rho: &[f64]) -> Result<(), LstdError> {
+    match rho.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+        None => Ok(()),
+        Some(step) => Err(LstdError::InvalidRho {
+            trajectory,
+            step,
+            value: rho[step],
+        }),
+    }
+}
+
+fn check_start_weights(trajectory: usize, g: &[f64]) -> Result<(), LstdError> {
+    match g.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+        None => Ok(()),
+        Some(step) => Err(LstdError::InvalidStartWeight {
+            trajectory,
+            step,
+            value: g[step],
+        }),
+    }
+}
+
+impl<'a> QTrajectory<'a> {
+    /// Checks every length and value; `trajectory` is the index used in errors.
+    pub(crate) fn validate(&self, trajectory: usize, dim: usize) -> Result<ValidQ<'a>, LstdError> {
+        if self.dim != dim {
+            return Err(LstdError::DimensionMismatch {
+                trajectory,
+                what: "feature dimension",
+                expected: dim,
+                found: self.dim,
+            });
+        }
+        let t_len = self.rewards.len();
+        if t_len == 0 {
+            return Err(LstdError::EmptyTrajectory { trajectory });
+        }
+        check_len(
+            trajectory,
+            "features",
+            (t_len + 1) * dim,
+            self.features.len(),
+        )?;
+        check_finite(trajectory, "feature", self.features, dim)?;
+        check_finite(trajectory, "reward", self.rewards, 1)?;
+        if let Some(rho) = self.rho {
+            let ok =
+                rho.len() == t_len + 1 || (self.end == EpisodeEnd::Terminal && rho.len() == t_len);
+            if !ok {
+                check_len(trajectory, "rho", t_len + 1, rho.len())?;
+            }
+            check_rho(trajectory, rho)?;
+        }
+        if let Some(g) = self.start_weights {
+            check_len(trajectory, "start weights", t_len, g.len())?;
+            check_start_weights(trajectory, g)?;
+        }
+        Ok(ValidQ(*self))
+    }
+}
+
+impl<'a> AdvantageTrajectory<'a> {
+    /// Checks every length and value; `trajectory` is the index used in errors.
+    pub(crate) fn validate(
+        &self,
+        trajectory: usize,
+        dim: usize,
+    ) -> Result<ValidAdvantage<'a>, LstdError> {
+        if self.dim() != dim {
+            return Err(LstdError::DimensionMismatch {
+                trajectory,
+                what: "feature dimension p + m",
+                expected: dim,
+                found: self.dim(),
+            });
+        }
+        let t_len = self.rewards.len();
+        if t_len == 0 {
+            return Err(LstdError::EmptyTrajectory { trajectory });
+        }
+        let (p, m) = (self.state_dim, self.advantage_dim);
+        check_len(
+            trajectory,
+            "state features",
+            (t_len + 1) * p,
+            self.state_features.len(),
+        )?;
+        check_len(
+            trajectory,
+            "advantage features",
+            t_len * m,
+            self.advantage_features.len(),
+        )?;
+        check_finite(trajectory, "state feature", self.state_features, p)?;
+        check_finite(trajectory, "advantage feature", self.advantage_features, m)?;
+        check_finite(trajectory, "reward", self.rewards, 1)?;
+        if let Some(rho) = self.rho {
+            check_len(trajectory, "rho", t_len, rho.len())?;
+            check_rho(trajectory, rho)?;
+        }
+        if let Some(g) = self.start_weights {
+            check_len(trajectory, "start weights", t_len, g.len())?;
+            check_start_weights(trajectory, g)?;
+        }
+        Ok(ValidAdvantage(*self))
+    }
+}
+
+fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+fn default_start_weight(t: usize) -> f64 {
+    if t == 0 { 1.0 } else { 0.0 }
+}
+
+impl SampleSource for ValidQ<'_> {
+    fn len(&self) -> usize {
+        self.0.rewards.len()
+    }
+    fn rho(&self, t: usize) -> f64 {
+        self.0.rho.map_or(1.0, |r| r[t])
+    }
+    fn start_weight(&self, t: usize) -> f64 {
+        self.0
+            .start_weights
+            .map_or_else(|| default_start_weight(t), |g| g[t])
+    }
+    fn reward(&self, t: usize) -> f64 {
+        self.0.rewards[t]
+    }
+    fn write_current(&self, t: usize, out: &mut [f64]) {
+        let q = self.0.dim;
+        out.copy_from_slice(&self.0.features[t * q..(t + 1) * q]);
+    }
+    fn write_difference(&self, t: usize, gamma: f64, out: &mut [f64]) {
+        let q = self.0.dim;
+        let now = &self.0.features[t * q..(t + 1) * q];
+        let last = t + 1 == self.len();
+        if last && self.0.end == EpisodeEnd::Terminal {
+            out.copy_from_slice(now);
+            return;
+        }
+        let next = &self.0.features[(t + 1) * q..(t + 2) * q];
+        let scale = gamma * self.0.rho.map_or(1.0, |r| r[t + 1]);
+        for ((o, a), b) in out.iter_mut().zip(now).zip(next) {
+            *o = a - scale * b;
+        }
+    }
+    fn current_norm(&self, t: usize) -> f64 {
+        let q = self.0.dim;
+        norm(&self.0.features[t * q..(t + 1) * q])
+    }
+}
+
+impl SampleSource for ValidAdvantage<'_> {
+    fn len(&self) -> usize {
+        self.0.rewards.len()
+    }
+    fn rho(&self, t: usize) -> f64 {
+        self.0.rho.map_or(1.0, |r| r[t])
+    }
+    fn start_weight(&self, t: usize) -> f64 {
+        self.0
+            .start_weights
+            .map_or_else(|| default_start_weight(t), |g| g[t])
+    }
+    fn reward(&self, t: usize) -> f64 {
+        self.0.rewards[t]
+    }
+    fn write_current(&self, t: usize, out: &mut [f64]) {
+        let (p, m) = (self.0.state_dim, self.0.advantage_dim);
+        out[..p].copy_from_slice(&self.0.state_features[t * p..(t + 1) * p]);
+        out[p..].copy_from_slice(&self.0.advantage_features[t * m..(t + 1) * m]);
+    }
+    fn write_difference(&self, t: usize, gamma: f64, out: &mut [f64]) {
+        let (p, m) = (self.0.state_dim, self.0.advantage_dim);
+        let now = &self.0.state_features[t * p..(t + 1) * p];
+        out[p..].copy_from_slice(&self.0.advantage_features[t * m..(t + 1) * m]);
+        let last = t + 1 == self.len();
+        if last && self.0.end == EpisodeEnd::Terminal {
+            out[..p].copy_from_slice(now);
+            return;
+        }
+        let next = &self.0.state_features[(t + 1) * p..(t + 2) * p];
+        for ((o, a), b) in out[..p].iter_mut().zip(now).zip(next) {
+            *o = a - gamma * b;
+        }
+    }
+    fn current_norm(&self, t: usize) -> f64 {
+        let (p, m) = (self.0.state_dim, self.0.advantage_dim);
+        let s = &self.0.state_features[t * p..(t + 1) * p];
+        let a = &self.0.advantage_features[t * m..(t + 1) * m];
+        (norm(s).powi(2) + norm(a).powi(2)).sqrt()
+    }
+}
