@@ -1,4 +1,40 @@
 //! The snake-like robot of the paper's section 4: ten links on passive wheels, nine joints
-//! driven by a central pattern generator (eq. 26-27), simulated with rapier2d.
+//! driven by a central pattern generator (eq. 26-27), simulated with rapier2d, seen from above.
 //!
-//! This crate knows nothing about learning. It is filled in by the simulator issue.
+//! This crate knows nothing about learning and nothing about the crank course: it is handed
+//! wall segments and an action per control step, and it reports the observation
+//! `(Lambda, d, nu)` of section 4.1 and whether a link touches a wall.
+//!
+//! Start from [`Snake`] (built from [`SnakeParams`], wall [`Segment`]s and a [`StartPose`]),
+//! [`Snake::step`] (one control step) and [`Snake::observe`] (an [`Observation`]).
+//! `docs/simulator.md` explains the physical model and every parameter.
+//!
+//! ```
+//! use cpg_snake::{Point, Segment, Snake, SnakeParams, StartPose};
+//!
+//! // A corridor 2 m wide along +y.
+//! let walls = [Segment::new(-1.0, -3.0, -1.0, 10.0), Segment::new(1.0, -3.0, 1.0, 10.0)];
+//! let pose = StartPose { head: Point::new(0.0, 0.0), heading: std::f64::consts::FRAC_PI_2, lambda: 0.0 };
+//! let mut snake = Snake::new(SnakeParams::default(), &walls, pose)?;
+//! for _ in 0..500 {
+//!     let report = snake.step(0)?; // omega0 only: the robot goes straight
+//!     assert!(!report.contact);
+//! }
+//! let obs = snake.observe();
+//! assert!(snake.head().y > 0.1 && obs.d > 0.5);
+//! # Ok::<(), cpg_snake::SnakeError>(())
+//! ```
+
+mod cpg;
+mod error;
+mod geometry;
+mod params;
+mod snake;
+
+pub use cpg::{joint_target, wrap_angle, Cpg};
+pub use error::SnakeError;
+pub use geometry::{Point, Segment};
+pub use params::SnakeParams;
+pub use snake::{
+    sensor_reading, LinkPose, Observation, SensorReading, Snake, Snapshot, StartPose, StepReport,
+};

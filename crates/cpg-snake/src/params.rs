@@ -1,0 +1,174 @@
+//! The simulator's parameters, each with the reason for its default value.
+//! `docs/simulator.md` discusses them at length.
+
+use crate::SnakeError;
+use std::f64::consts::PI;
+
+/// Physical, servo and CPG parameters of the snake robot.
+///
+/// The defaults are the calibrated model of `docs/simulator.md`. Dimensions are the paper's
+/// (section 4); everything the paper does not give (masses, friction, servo gains, time step)
+/// is chosen there with its reason. Construct with `SnakeParams::default()` and override
+/// fields; [`crate::Snake::new`] checks every field and returns
+/// [`SnakeError::InvalidParameter`] for a value outside its range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SnakeParams {
+    /// Number of rigid links (paper: 10). Joints = links - 1.
+    pub links: usize,
+    /// Link length along the body (m; paper: 0.15).
+    pub link_length: f64,
+    /// Link width across the body (m; paper: 0.1). The wheels sit on both sides.
+    pub link_width: f64,
+    /// Mass of one link including motor and wheels (kg). 0.5 kg is a 0.15 x 0.1 x 0.08 m block
+    /// of density about 400 kg/m^3, a plausible figure for a plastic link with a servo inside.
+    pub link_mass: f64,
+    /// Duration of one control step, the paper's time step (s). With omega0 = 2 pi / 1000 one
+    /// CPG cycle is 1000 steps = 2 s, so the paper's 1 m per cycle is 0.5 m/s.
+    pub control_dt: f64,
+    /// Physics steps per control step; the physics step is `control_dt / substeps`.
+    pub substeps: usize,
+    /// rapier2d velocity-solver iterations per physics step (joints and wall contacts).
+    pub solver_iterations: usize,
+    /// Acceleration of gravity (m/s^2). The plane is horizontal: gravity only loads the
+    /// wheels, so it sets the Coulomb friction limits `mu m g`.
+    pub gravity: f64,
+    /// Coulomb coefficient of the wheels against sideways slip (dimensionless).
+    pub lateral_friction: f64,
+    /// Rolling-resistance coefficient of the wheels along the link axis (dimensionless).
+    pub rolling_friction: f64,
+    /// Coulomb friction between a link and a wall (rapier's contact friction).
+    pub wall_friction: f64,
+    /// Joint servo stiffness Kp (N m / rad).
+    pub servo_stiffness: f64,
+    /// Joint servo damping Kd (N m s / rad).
+    pub servo_damping: f64,
+    /// Torque limit of each joint servo (N m).
+    pub max_torque: f64,
+    /// Eq. 26's amplitude xi1, read as the amplitude of the joint-angle wave (rad; paper 0.5).
+    pub xi1: f64,
+    /// Eq. 26's phase interval xi2 between neighbouring joints (rad; paper 2 pi / 9).
+    pub xi2: f64,
+    /// Eq. 26's bias xi3, read as a phase offset of the wave (rad; paper 2.8).
+    pub xi3: f64,
+    /// Eq. 27's constant CPG input omega0 (rad per control step).
+    pub omega0: f64,
+    /// Eq. 27's impulse Delta omega added when the action is 1 (rad; paper pi / 15).
+    pub delta_omega: f64,
+    /// A link counts as touching a wall when its footprint, grown by this margin (m), meets
+    /// the wall. rapier keeps bodies up to a few millimetres from a wall they press on.
+    pub contact_margin: f64,
+    /// Speed above which the state counts as runaway (m/s): a blown-up simulation.
+    pub max_speed: f64,
+}
+
+impl Default for SnakeParams {
+    fn default() -> Self {
+        Self {
+            links: 10,
+            link_length: 0.15,
+            link_width: 0.10,
+            link_mass: 0.5,
+            control_dt: 0.002,
+            substeps: 1,
+            solver_iterations: 4,
+            gravity: 9.81,
+            lateral_friction: 1.0,
+            rolling_friction: 0.02,
+            wall_friction: 0.3,
+            servo_stiffness: 30.0,
+            servo_damping: 0.15,
+            max_torque: 5.0,
+            xi1: 0.5,
+            xi2: 2.0 * PI / 9.0,
+            xi3: 2.8,
+            omega0: 2.0 * PI / 1000.0,
+            delta_omega: PI / 15.0,
+            contact_margin: 0.005,
+            max_speed: 20.0,
+        }
+    }
+}
+
+impl SnakeParams {
+    /// The physics time step `control_dt / substeps` (s).
+    pub fn physics_dt(&self) -> f64 {
+        self.control_dt / self.substeps as f64
+    }
+
+    /// Checks every field; the simulator never meets a value that fails here.
+    pub fn validate(&self) -> Result<(), SnakeError> {
+        fn positive(name: &'static str, value: f64) -> Result<(), SnakeError> {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(SnakeError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be finite and > 0",
+                })
+            }
+        }
+        fn non_negative(name: &'static str, value: f64) -> Result<(), SnakeError> {
+            if value.is_finite() && value >= 0.0 {
+                Ok(())
+            } else {
+                Err(SnakeError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be finite and >= 0",
+                })
+            }
+        }
+        fn finite(name: &'static str, value: f64) -> Result<(), SnakeError> {
+            if value.is_finite() {
+                Ok(())
+            } else {
+                Err(SnakeError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be finite",
+                })
+            }
+        }
+        if !(2..=64).contains(&self.links) {
+            return Err(SnakeError::InvalidParameter {
+                name: "links",
+                value: self.links as f64,
+                reason: "must be in 2..=64",
+            });
+        }
+        if !(1..=1000).contains(&self.substeps) {
+            return Err(SnakeError::InvalidParameter {
+                name: "substeps",
+                value: self.substeps as f64,
+                reason: "must be in 1..=1000",
+            });
+        }
+        if !(1..=1000).contains(&self.solver_iterations) {
+            return Err(SnakeError::InvalidParameter {
+                name: "solver_iterations",
+                value: self.solver_iterations as f64,
+                reason: "must be in 1..=1000",
+            });
+        }
+        positive("link_length", self.link_length)?;
+        positive("link_width", self.link_width)?;
+        positive("link_mass", self.link_mass)?;
+        positive("control_dt", self.control_dt)?;
+        non_negative("gravity", self.gravity)?;
+        non_negative("lateral_friction", self.lateral_friction)?;
+        non_negative("rolling_friction", self.rolling_friction)?;
+        non_negative("wall_friction", self.wall_friction)?;
+        non_negative("servo_stiffness", self.servo_stiffness)?;
+        non_negative("servo_damping", self.servo_damping)?;
+        positive("max_torque", self.max_torque)?;
+        finite("xi1", self.xi1)?;
+        finite("xi2", self.xi2)?;
+        finite("xi3", self.xi3)?;
+        finite("omega0", self.omega0)?;
+        finite("delta_omega", self.delta_omega)?;
+        non_negative("contact_margin", self.contact_margin)?;
+        positive("max_speed", self.max_speed)?;
+        Ok(())
+    }
+}
