@@ -3,4 +3,10 @@
 //! trajectory store.
 //!
 //! This crate knows nothing about physics or about the snake robot; it talks to a task through
-//! small `Environment` and `Policy` traits. It is filled in by the actor issue.
+//! small [`Environment`] and [`Policy`] traits.
+
+mod environment;
+mod policy;
+
+pub use environment::{Environment, Step, StepInfo};
+pub use policy::{Policy, logistic, softplus};

@@ -1,0 +1,374 @@
+//! The CPG impulse policy of section 4 (eq. 28-30, 33): a Bernoulli choice between the
+//! constant CPG input omega_0 (action [`NO_IMPULSE`]) and the impulse omega_0 + Delta omega
+//! (action [`IMPULSE`]), with
+//!
+//! p = 1 / (1 + exp(-Psi^0 cos(Lambda - 1.5) + 10))                                  (eq. 29)
+//!
+//! and three parameterisations of Psi^0: the flat four-parameter form of eq. 30
+//! ([`FlatCpgPolicy::four`]), the flat 32-parameter form of eq. 33
+//! ([`FlatCpgPolicy::thirty_two`]) and the hierarchical binary tree of eq. 31-32
+//! ([`HierarchicalCpgPolicy`](crate::HierarchicalCpgPolicy)).
+
+use std::ops::Range;
+
+use nac::{Policy, logistic, softplus};
+use rand::Rng;
+
+use crate::gaussians::{EIGHT, LEAVES, eight_basis, leaf_basis};
+
+/// The paper's initial example parameters theta^b of section 4.2 (eq. 30 form): the robot soon
+/// hits the wall and gets stuck (Fig. 3a).
+pub const THETA_BEFORE: [f64; 4] = [-7.52, -4.75, -1.68, -5.46];
+/// The paper's learned parameters theta^a of section 4.2 (eq. 30 form): the robot passes
+/// through the crank course repeatedly (Fig. 3b).
+pub const THETA_AFTER: [f64; 4] = [-33.52, -5.64, -18.45, -6.06];
+
+/// The action "no impulse": the CPG input is omega_0 (a = 0 in eq. 28).
+pub const NO_IMPULSE: usize = 0;
+/// The action "impulse": the CPG input is omega_0 + Delta omega (a = 1 in eq. 28).
+pub const IMPULSE: usize = 1;
+/// The CPG phase at which an impulse has most effect, 1.5 in eq. 29.
+pub const PHASE_OFFSET: f64 = 1.5;
+/// The bias 10 in eq. 29 that keeps impulses rare unless |Psi^0| is large.
+pub const LOGIT_BIAS: f64 = 10.0;
+
+/// What the CPG policy observes: the state s = [Lambda, d, nu]' of the CPG-coupled system
+/// (section 4.1).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CpgObservation {
+    /// The CPG phase Lambda (radians, any real number; only cos(Lambda - 1.5) is used).
+    pub lambda: f64,
+    /// The distance d from the sensor point to the nearest wall (metres).
+    pub d: f64,
+    /// The angle nu from the direction of travel to the nearest wall, anticlockwise, in
+    /// [0, 2 pi); values outside are reduced into that range.
+    pub nu: f64,
+}
+
+/// The logit u = Psi^0 cos(Lambda - 1.5) - 10 of eq. 29, so that p = 1 / (1 + e^-u).
+pub fn impulse_logit(psi0: f64, lambda: f64) -> f64 {
+    psi0 * (lambda - PHASE_OFFSET).cos() - LOGIT_BIAS
+}
+
+/// The impulse probability p of eq. 29.
+pub fn impulse_probability(psi0: f64, lambda: f64) -> f64 {
+    logistic(impulse_logit(psi0, lambda))
+}
+
+/// log of eq. 28, Bi(1, p) at `action`, from the logit u: log p = -softplus(-u) and
+/// log(1 - p) = -softplus(u), both exact for large |u|.
+pub(crate) fn bernoulli_log_probability(logit: f64, action: usize) -> f64 {
+    if action == IMPULSE {
+        -softplus(-logit)
+    } else {
+        -softplus(logit)
+    }
+}
+
+/// d log Bi(1, p)(a) / d u = a - p.
+pub(crate) fn bernoulli_score(logit: f64, action: usize) -> f64 {
+    let a = if action == IMPULSE { 1.0 } else { 0.0 };
+    a - logistic(logit)
+}
+
+/// Which flat basis a [`FlatCpgPolicy`] uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatBasis {
+    /// Eq. 30: Psi^0 = sum_{i=1}^4 theta_i (psi_i - psi_{i+4}) over the eight Gaussians of
+    /// section 4.1; value basis f_i = psi_i + psi_{i+4}, i = 1..4.
+    Four,
+    /// Eq. 33: Psi^0 = sum_{i=1}^{32} theta_i Psi^5_i over the 32 leaf Gaussians of Table 3;
+    /// value basis the same 32 leaves.
+    ThirtyTwo,
+}
+
+/// The CPG impulse policy with Psi^0 linear in theta (eq. 30 or eq. 33).
+///
+/// Encoding: `[cos(Lambda - 1.5), x_1, ..., x_m]` where x = d Psi^0 / d theta
+/// (x_i = psi_i - psi_{i+4} for eq. 30, x_i = Psi^5_i for eq. 33). Compatible features:
+/// d log pi / d theta_i = (a - p) x_i cos(Lambda - 1.5) (section 4.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FlatCpgPolicy {
+    basis: FlatBasis,
+}
+
+impl FlatCpgPolicy {
+    /// The four-parameter policy of eq. 30 with the eight Gaussians of section 4.1.
+    pub fn four() -> Self {
+        Self {
+            basis: FlatBasis::Four,
+        }
+    }
+
+    /// The 32-parameter policy of eq. 33 with the leaf Gaussians of Table 3.
+    pub fn thirty_two() -> Self {
+        Self {
+            basis: FlatBasis::ThirtyTwo,
+        }
+    }
+
+    /// Which basis this policy uses.
+    pub fn basis(&self) -> FlatBasis {
+        self.basis
+    }
+
+    /// Psi^0 at `observation` (eq. 30 or eq. 33).
+    pub fn psi0(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
+        let mut encoding = [0.0; 1 + LEAVES];
+        let e = self.encoding_dim();
+        self.encode(observation, &mut encoding[..e]);
+        dot(theta, &encoding[1..e])
+    }
+
+    /// The impulse probability p of eq. 29 at `observation`.
+    pub fn impulse_probability(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
+        impulse_probability(self.psi0(theta, observation), observation.lambda)
+    }
+
+    fn dim(&self) -> usize {
+        match self.basis {
+            FlatBasis::Four => 4,
+            FlatBasis::ThirtyTwo => LEAVES,
+        }
+    }
+}
+
+impl Policy for FlatCpgPolicy {
+    type Observation = CpgObservation;
+
+    fn action_count(&self) -> usize {
+        2
+    }
+
+    fn parameter_dim(&self) -> usize {
+        self.dim()
+    }
+
+    fn encoding_dim(&self) -> usize {
+        1 + self.dim()
+    }
+
+    fn value_dim(&self) -> usize {
+        self.dim()
+    }
+
+    fn encode(&self, observation: &CpgObservation, encoding: &mut [f64]) {
+        encoding[0] = (observation.lambda - PHASE_OFFSET).cos();
+        match self.basis {
+            FlatBasis::Four => {
+                let mut psi = [0.0; EIGHT];
+                eight_basis(observation.d, observation.nu, &mut psi);
+                for i in 0..4 {
+                    encoding[1 + i] = psi[i] - psi[i + 4];
+                }
+            }
+            FlatBasis::ThirtyTwo => {
+                let mut psi = [0.0; LEAVES];
+                leaf_basis(observation.d, observation.nu, &mut psi);
+                encoding[1..1 + LEAVES].copy_from_slice(&psi);
+            }
+        }
+    }
+
+    fn value_features(&self, observation: &CpgObservation, features: &mut [f64]) {
+        match self.basis {
+            FlatBasis::Four => {
+                let mut psi = [0.0; EIGHT];
+                eight_basis(observation.d, observation.nu, &mut psi);
+                for i in 0..4 {
+                    features[i] = psi[i] + psi[i + 4];
+                }
+            }
+            FlatBasis::ThirtyTwo => {
+                let mut psi = [0.0; LEAVES];
+                leaf_basis(observation.d, observation.nu, &mut psi);
+                features[..LEAVES].copy_from_slice(&psi);
+            }
+        }
+    }
+
+    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
+        let logit = encoding[0] * dot(theta, &encoding[1..]) - LOGIT_BIAS;
+        bernoulli_log_probability(logit, action)
+    }
+
+    fn compatible_features(
+        &self,
+        theta: &[f64],
+        encoding: &[f64],
+        action: usize,
+        block: Range<usize>,
+        features: &mut [f64],
+    ) -> f64 {
+        let cos_phase = encoding[0];
+        let logit = cos_phase * dot(theta, &encoding[1..]) - LOGIT_BIAS;
+        let scale = bernoulli_score(logit, action) * cos_phase;
+        for (out, x) in features
+            .iter_mut()
+            .zip(&encoding[1 + block.start..1 + block.end])
+        {
+            *out = scale * x;
+        }
+        bernoulli_log_probability(logit, action)
+    }
+
+    fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
+        let logit = encoding[0] * dot(theta, &encoding[1..]) - LOGIT_BIAS;
+        if rng.random::<f64>() < logistic(logit) {
+            IMPULSE
+        } else {
+            NO_IMPULSE
+        }
+    }
+}
+
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gaussians::eight_basis;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// Central differences of log pi against the analytic compatible features.
+    pub(crate) fn check_compatible_features<P: Policy>(
+        policy: &P,
+        theta: &[f64],
+        observation: &P::Observation,
+        step: f64,
+        tolerance: f64,
+    ) {
+        let n = policy.parameter_dim();
+        let mut encoding = vec![0.0; policy.encoding_dim()];
+        policy.encode(observation, &mut encoding);
+        for action in 0..policy.action_count() {
+            let mut analytic = vec![0.0; n];
+            let log_p = policy.compatible_features(theta, &encoding, action, 0..n, &mut analytic);
+            assert!((log_p - policy.log_probability(theta, &encoding, action)).abs() < 1e-12);
+            for j in 0..n {
+                let mut plus = theta.to_vec();
+                let mut minus = theta.to_vec();
+                plus[j] += step;
+                minus[j] -= step;
+                let numeric = (policy.log_probability(&plus, &encoding, action)
+                    - policy.log_probability(&minus, &encoding, action))
+                    / (2.0 * step);
+                assert!(
+                    (numeric - analytic[j]).abs() <= tolerance * (1.0 + numeric.abs()),
+                    "action {action}, parameter {j}: numeric {numeric}, analytic {}",
+                    analytic[j]
+                );
+            }
+            // A sub-block gives the same entries.
+            if n > 2 {
+                let mut part = vec![0.0; n - 2];
+                policy.compatible_features(theta, &encoding, action, 1..n - 1, &mut part);
+                assert_eq!(&part[..], &analytic[1..n - 1]);
+            }
+        }
+    }
+
+    fn observations() -> Vec<CpgObservation> {
+        vec![
+            CpgObservation {
+                lambda: 0.3,
+                d: 0.4,
+                nu: 0.2,
+            },
+            CpgObservation {
+                lambda: 1.5,
+                d: 0.9,
+                nu: 5.9,
+            },
+            CpgObservation {
+                lambda: 4.6,
+                d: 0.1,
+                nu: 2.5,
+            },
+            CpgObservation {
+                lambda: -7.0,
+                d: 1.3,
+                nu: 4.0,
+            },
+        ]
+    }
+
+    #[test]
+    fn flat_compatible_features_are_finite_differences_of_log_pi() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for policy in [FlatCpgPolicy::four(), FlatCpgPolicy::thirty_two()] {
+            for observation in observations() {
+                let theta: Vec<f64> = (0..policy.parameter_dim())
+                    .map(|_| rng.random_range(-40.0..40.0))
+                    .collect();
+                check_compatible_features(&policy, &theta, &observation, 1e-5, 1e-6);
+                check_compatible_features(
+                    &policy,
+                    &THETA_AFTER[..policy.parameter_dim().min(4)]
+                        .iter()
+                        .copied()
+                        .chain(std::iter::repeat(-3.0))
+                        .take(policy.parameter_dim())
+                        .collect::<Vec<_>>(),
+                    &observation,
+                    1e-5,
+                    1e-6,
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn flat_four_matches_eq_29_and_30_by_hand() {
+        let policy = FlatCpgPolicy::four();
+        let observation = CpgObservation {
+            lambda: 2.0,
+            d: 0.35,
+            nu: 1.0,
+        };
+        let mut psi = [0.0; EIGHT];
+        eight_basis(observation.d, observation.nu, &mut psi);
+        let psi0: f64 = (0..4).map(|i| THETA_AFTER[i] * (psi[i] - psi[i + 4])).sum();
+        assert!((policy.psi0(&THETA_AFTER, &observation) - psi0).abs() < 1e-12);
+        let p = 1.0 / (1.0 + (-psi0 * (2.0f64 - 1.5).cos() + 10.0).exp());
+        assert!((policy.impulse_probability(&THETA_AFTER, &observation) - p).abs() < 1e-12);
+        let mut encoding = [0.0; 5];
+        policy.encode(&observation, &mut encoding);
+        let lp1 = policy.log_probability(&THETA_AFTER, &encoding, IMPULSE);
+        let lp0 = policy.log_probability(&THETA_AFTER, &encoding, NO_IMPULSE);
+        assert!((lp1.exp() - p).abs() < 1e-12 && (lp0.exp() - (1.0 - p)).abs() < 1e-12);
+        let mut f = [0.0; 4];
+        policy.value_features(&observation, &mut f);
+        for i in 0..4 {
+            assert!((f[i] - (psi[i] + psi[i + 4])).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn extreme_logits_keep_finite_log_probabilities() {
+        // |Psi^0| in the thousands: p rounds to 0 or 1 but log p stays finite and exact.
+        let policy = FlatCpgPolicy::four();
+        let encoding = [1.0, 1.0, 0.0, 0.0, 0.0];
+        let lp = policy.log_probability(&[-5000.0, 0.0, 0.0, 0.0], &encoding, IMPULSE);
+        assert!((lp - (-5010.0)).abs() < 1e-9);
+        let lp = policy.log_probability(&[5000.0, 0.0, 0.0, 0.0], &encoding, NO_IMPULSE);
+        assert!((lp - (-4990.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn sampling_frequency_matches_p() {
+        // 200,000 draws at p ~ 0.3: the standard error is 0.001, the tolerance 0.005 (5 s.e.).
+        let policy = FlatCpgPolicy::four();
+        let encoding = [1.0, 1.0, 0.0, 0.0, 0.0];
+        let theta = [10.0 + (0.3f64 / 0.7).ln(), 0.0, 0.0, 0.0];
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let n = 200_000;
+        let hits = (0..n)
+            .filter(|_| policy.sample(&theta, &encoding, &mut rng) == IMPULSE)
+            .count();
+        assert!(((hits as f64 / n as f64) - 0.3).abs() < 0.005);
+    }
+}
