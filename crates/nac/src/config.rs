@@ -1,0 +1,286 @@
+//! Hyper-parameters, validated once: [`OffNacConfig`] -> [`ValidOffNacConfig`] and
+//! [`OnNacConfig`] -> [`ValidOnNacConfig`].
+
+use lstdq::{DEFAULT_MAX_CONDITION, LstdParams, RestartConvention, SolveOptions};
+
+use crate::ConfigError;
+use crate::behaviour::Exploration;
+use crate::start_weights::StartWeights;
+
+/// How the natural gradient eta becomes a step (Algorithm 2, line 31).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepSize {
+    /// theta <- theta + alpha eta, as printed in Algorithm 2.
+    Plain {
+        /// alpha > 0.
+        alpha: f64,
+    },
+    /// theta <- theta + alpha eta / |eta| (Euclidean norm): every step has length alpha, so
+    /// the size of eta (which scales with the rewards and the number of stored samples)
+    /// no longer matters. A zero eta gives no step.
+    Normalised {
+        /// alpha > 0, the length of each step.
+        alpha: f64,
+    },
+}
+
+impl StepSize {
+    /// alpha.
+    pub fn alpha(&self) -> f64 {
+        match *self {
+            StepSize::Plain { alpha } | StepSize::Normalised { alpha } => alpha,
+        }
+    }
+
+    /// The factor f with theta <- theta + f eta.
+    pub fn factor(&self, eta: &[f64]) -> f64 {
+        match *self {
+            StepSize::Plain { alpha } => alpha,
+            StepSize::Normalised { alpha } => {
+                let norm = eta.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if norm > 0.0 { alpha / norm } else { 0.0 }
+            }
+        }
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        let alpha = self.alpha();
+        if alpha.is_finite() && alpha > 0.0 {
+            Ok(())
+        } else {
+            Err(ConfigError::InvalidStepSize { alpha })
+        }
+    }
+}
+
+/// The hyper-parameters of off-NAC (Algorithm 2). Build one (start from
+/// [`OffNacConfig::default`]), then [`OffNacConfig::validate`] it.
+///
+/// The defaults are the paper's section 4.2 settings where it gives them (K = 10, K0 = 0,
+/// M = 1, lambda = 0.999, sigma = 0, T = 3000, g_0 = 1) and placeholders where it is silent
+/// ("best tuned by hand"): alpha, gamma and delta must be chosen per task.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OffNacConfig {
+    /// K: the number of most recent trajectories kept (Algorithm 2, line 2). K >= 1.
+    pub capacity: usize,
+    /// K0: learning starts in episode l = K0, when K0 + 1 trajectories are stored
+    /// (Algorithm 2, line 11). K0 <= K.
+    pub initial_trajectories: usize,
+    /// M: policy-improvement iterations per episode on the same data (line 13). M >= 1.
+    pub iterations: usize,
+    /// The step rule and alpha (line 31).
+    pub step_size: StepSize,
+    /// Discount gamma in [0, 1].
+    pub gamma: f64,
+    /// Eligibility lambda in [0, 1].
+    pub lambda: f64,
+    /// Regulariser delta >= 0 of line 29.
+    pub delta: f64,
+    /// The largest condition number of A + delta I the critic accepts (lstdq's default 1e12).
+    pub max_condition: f64,
+    /// T: the maximum number of steps of an episode (section 4.1: 3000).
+    pub max_steps: usize,
+    /// How sigma of eq. 21 evolves over episodes (lines 3 and 33).
+    pub exploration: Exploration,
+    /// How the start weights g are set (line 9).
+    pub start_weights: StartWeights,
+    /// How a start weight g_t > 0 at t >= 1 enters the critic's trace (see lstdq).
+    pub restart: RestartConvention,
+}
+
+impl Default for OffNacConfig {
+    fn default() -> Self {
+        Self {
+            capacity: 10,
+            initial_trajectories: 0,
+            iterations: 1,
+            step_size: StepSize::Plain { alpha: 0.1 },
+            gamma: 0.99,
+            lambda: 0.999,
+            delta: 1e-6,
+            max_condition: DEFAULT_MAX_CONDITION,
+            max_steps: 3000,
+            exploration: Exploration::Constant { sigma: 0.0 },
+            start_weights: StartWeights::InitialState,
+            restart: RestartConvention::StateRestart,
+        }
+    }
+}
+
+impl OffNacConfig {
+    /// Checks every constraint: K >= 1, K0 <= K, M >= 1, alpha > 0, sigma >= 0, gamma and
+    /// lambda in [0, 1], delta >= 0, T >= 1, condition limit > 1.
+    pub fn validate(&self) -> Result<ValidOffNacConfig, ConfigError> {
+        if self.capacity == 0 {
+            return Err(ConfigError::ZeroCapacity);
+        }
+        if self.initial_trajectories > self.capacity {
+            return Err(ConfigError::InitialExceedsCapacity {
+                initial: self.initial_trajectories,
+                capacity: self.capacity,
+            });
+        }
+        if self.iterations == 0 {
+            return Err(ConfigError::ZeroIterations);
+        }
+        self.step_size.validate()?;
+        self.exploration.validate()?;
+        let (params, solve) = critic_constants(
+            self.gamma,
+            self.lambda,
+            self.delta,
+            self.max_condition,
+            self.restart,
+        )?;
+        if self.max_steps == 0 {
+            return Err(ConfigError::ZeroMaxSteps);
+        }
+        Ok(ValidOffNacConfig {
+            config: self.clone(),
+            params,
+            solve,
+        })
+    }
+}
+
+/// An [`OffNacConfig`] that passed validation; the learner accepts only this.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidOffNacConfig {
+    config: OffNacConfig,
+    params: LstdParams,
+    solve: SolveOptions,
+}
+
+impl ValidOffNacConfig {
+    /// The validated settings.
+    pub fn get(&self) -> &OffNacConfig {
+        &self.config
+    }
+
+    /// gamma, lambda, delta and the restart convention for lstdq.
+    pub fn lstd_params(&self) -> LstdParams {
+        self.params
+    }
+
+    /// delta and the condition limit for lstdq's solve.
+    pub fn solve_options(&self) -> SolveOptions {
+        self.solve
+    }
+}
+
+/// The hyper-parameters of the on-policy NAC baseline (Peters and Schaal 2008; see
+/// RECONSTRUCTION.md): LSTD-Q(lambda) on current-policy samples, statistics scaled by the
+/// forgetting factor beta after each update, one update per episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnNacConfig {
+    /// The step rule and alpha.
+    pub step_size: StepSize,
+    /// Discount gamma in [0, 1].
+    pub gamma: f64,
+    /// Eligibility lambda in [0, 1].
+    pub lambda: f64,
+    /// Regulariser delta >= 0.
+    pub delta: f64,
+    /// The largest condition number of A + delta I the critic accepts.
+    pub max_condition: f64,
+    /// Forgetting factor beta in [0, 1]: before adding an episode's statistics the old ones
+    /// are multiplied by beta (beta = 0: forget everything, the unbiased case).
+    pub forgetting: f64,
+    /// T: the maximum number of steps of an episode.
+    pub max_steps: usize,
+}
+
+impl Default for OnNacConfig {
+    fn default() -> Self {
+        Self {
+            step_size: StepSize::Plain { alpha: 0.1 },
+            gamma: 0.99,
+            lambda: 0.999,
+            delta: 1e-6,
+            max_condition: DEFAULT_MAX_CONDITION,
+            forgetting: 0.0,
+            max_steps: 3000,
+        }
+    }
+}
+
+impl OnNacConfig {
+    /// Checks alpha > 0, gamma, lambda and beta in [0, 1], delta >= 0, T >= 1.
+    pub fn validate(&self) -> Result<ValidOnNacConfig, ConfigError> {
+        self.step_size.validate()?;
+        let (params, solve) = critic_constants(
+            self.gamma,
+            self.lambda,
+            self.delta,
+            self.max_condition,
+            RestartConvention::StateRestart,
+        )?;
+        if !(0.0..=1.0).contains(&self.forgetting) {
+            return Err(ConfigError::InvalidForgetting {
+                beta: self.forgetting,
+            });
+        }
+        if self.max_steps == 0 {
+            return Err(ConfigError::ZeroMaxSteps);
+        }
+        Ok(ValidOnNacConfig {
+            config: self.clone(),
+            params,
+            solve,
+        })
+    }
+}
+
+/// An [`OnNacConfig`] that passed validation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidOnNacConfig {
+    config: OnNacConfig,
+    params: LstdParams,
+    solve: SolveOptions,
+}
+
+impl ValidOnNacConfig {
+    /// The validated settings.
+    pub fn get(&self) -> &OnNacConfig {
+        &self.config
+    }
+
+    /// gamma, lambda and delta for lstdq.
+    pub fn lstd_params(&self) -> LstdParams {
+        self.params
+    }
+
+    /// delta and the condition limit for lstdq's solve.
+    pub fn solve_options(&self) -> SolveOptions {
+        self.solve
+    }
+}
+
+fn critic_constants(
+    gamma: f64,
+    lambda: f64,
+    delta: f64,
+    max_condition: f64,
+    restart: RestartConvention,
+) -> Result<(LstdParams, SolveOptions), ConfigError> {
+    if !(0.0..=1.0).contains(&gamma) {
+        return Err(ConfigError::InvalidGamma { gamma });
+    }
+    if !(0.0..=1.0).contains(&lambda) {
+        return Err(ConfigError::InvalidLambda { lambda });
+    }
+    if !(delta.is_finite() && delta >= 0.0) {
+        return Err(ConfigError::InvalidDelta { delta });
+    }
+    if max_condition.is_nan() || max_condition <= 1.0 {
+        return Err(ConfigError::InvalidMaxCondition { max_condition });
+    }
+    // The checks above are lstdq's own, so these cannot fail; map defensively all the same.
+    let params = LstdParams::new(gamma, lambda, delta)
+        .map_err(|_| ConfigError::InvalidDelta { delta })?
+        .with_restart(restart);
+    let solve = SolveOptions::new(delta)
+        .and_then(|s| s.with_max_condition(max_condition))
+        .map_err(|_| ConfigError::InvalidMaxCondition { max_condition })?;
+    Ok((params, solve))
+}

@@ -1,0 +1,241 @@
+//! The error types of the crate: [`ConfigError`] for hyper-parameters, [`NacError`] for
+//! everything that can go wrong while learning.
+
+use lstdq::LstdError;
+
+/// A hyper-parameter outside its range, found by [`OffNacConfig::validate`] or
+/// [`OnNacConfig::validate`].
+///
+/// [`OffNacConfig::validate`]: crate::OffNacConfig::validate
+/// [`OnNacConfig::validate`]: crate::OnNacConfig::validate
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// K, the number of stored trajectories, is zero.
+    #[error("the store capacity K must be at least 1")]
+    ZeroCapacity,
+    /// K0 exceeds K.
+    #[error(
+        "K0 = {initial} trajectories before learning exceeds the store capacity K = {capacity}"
+    )]
+    InitialExceedsCapacity {
+        /// K0.
+        initial: usize,
+        /// K.
+        capacity: usize,
+    },
+    /// M, the number of policy-improvement iterations per episode, is zero.
+    #[error("the number M of policy-improvement iterations per episode must be at least 1")]
+    ZeroIterations,
+    /// The step size alpha is not positive and finite.
+    #[error("the step size alpha = {alpha} must be positive and finite")]
+    InvalidStepSize {
+        /// alpha.
+        alpha: f64,
+    },
+    /// An exploration level sigma (or sigma_0) is negative or not finite.
+    #[error("the exploration s.d. sigma = {sigma} must be finite and >= 0")]
+    InvalidSigma {
+        /// sigma.
+        sigma: f64,
+    },
+    /// The episode scale of the hyperbolic sigma schedule is not positive and finite.
+    #[error("the sigma decay scale {scale} (episodes) must be positive and finite")]
+    InvalidSigmaScale {
+        /// The scale (100 in section 4.2).
+        scale: f64,
+    },
+    /// The discount gamma is outside [0, 1].
+    #[error("the discount gamma = {gamma} must lie in [0, 1]")]
+    InvalidGamma {
+        /// gamma.
+        gamma: f64,
+    },
+    /// The eligibility lambda is outside [0, 1].
+    #[error("the eligibility lambda = {lambda} must lie in [0, 1]")]
+    InvalidLambda {
+        /// lambda.
+        lambda: f64,
+    },
+    /// The regulariser delta is negative or not finite.
+    #[error("the regulariser delta = {delta} must be finite and >= 0")]
+    InvalidDelta {
+        /// delta.
+        delta: f64,
+    },
+    /// The on-NAC forgetting factor beta is outside [0, 1].
+    #[error("the forgetting factor beta = {beta} must lie in [0, 1]")]
+    InvalidForgetting {
+        /// beta.
+        beta: f64,
+    },
+    /// The episode length T is zero.
+    #[error("the maximum episode length T must be at least 1 step")]
+    ZeroMaxSteps,
+    /// The condition-number limit of the critic's solve is not above 1.
+    #[error("the condition limit {max_condition} must exceed 1")]
+    InvalidMaxCondition {
+        /// The limit.
+        max_condition: f64,
+    },
+}
+
+/// Everything that can go wrong while collecting episodes and improving the policy.
+///
+/// `episode` is the learner's episode index l (Algorithm 2, line 1), or, for a stored
+/// trajectory, the episode it was collected in; `step` is the time index t within it.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NacError {
+    /// An invalid hyper-parameter.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// theta (or a behaviour parameter) has the wrong length.
+    #[error("the parameter vector has length {found}, but the policy has {expected} parameters")]
+    ParameterLength {
+        /// The policy's parameter dimension.
+        expected: usize,
+        /// The length passed.
+        found: usize,
+    },
+    /// The behaviour policy gave probability zero to an action that was taken, which would
+    /// make rho_t = pi / b infinite.
+    #[error(
+        "episode {episode}, step {step}: the behaviour policy gives probability zero to the action {action} that was taken"
+    )]
+    ZeroBehaviourProbability {
+        /// Episode.
+        episode: usize,
+        /// Step t.
+        step: usize,
+        /// The action a_t.
+        action: usize,
+    },
+    /// theta contains NaN or infinity.
+    #[error("theta[{index}] = {value} is not finite")]
+    NonFiniteTheta {
+        /// The coordinate.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// A policy returned a log-probability that is NaN or +infinity.
+    #[error(
+        "episode {episode}, step {step}: log pi(a = {action} | s) = {value} is not a valid log-probability"
+    )]
+    InvalidLogProbability {
+        /// Episode.
+        episode: usize,
+        /// Step t.
+        step: usize,
+        /// The action.
+        action: usize,
+        /// The value returned.
+        value: f64,
+    },
+    /// An action outside `0..action_count`.
+    #[error("episode {episode}, step {step}: action {action} is outside 0..{action_count}")]
+    InvalidAction {
+        /// Episode.
+        episode: usize,
+        /// Step t.
+        step: usize,
+        /// The action.
+        action: usize,
+        /// The policy's number of actions.
+        action_count: usize,
+    },
+    /// A reward that is NaN or infinite.
+    #[error("episode {episode}, step {step}: reward {reward} is not finite")]
+    NonFiniteReward {
+        /// Episode.
+        episode: usize,
+        /// Step t (the reward is r_{t+1}).
+        step: usize,
+        /// The reward.
+        reward: f64,
+    },
+    /// An encoding or value feature that is NaN or infinite.
+    #[error("episode {episode}, step {step}: the {what} contains a non-finite number")]
+    NonFiniteFeature {
+        /// Episode.
+        episode: usize,
+        /// Step t.
+        step: usize,
+        /// "encoding" or "value features".
+        what: &'static str,
+    },
+    /// A recorded trajectory's slices do not fit together.
+    #[error("recorded trajectory: {what} has length {found}, but {expected} was expected")]
+    TrajectoryShape {
+        /// Which part.
+        what: &'static str,
+        /// The length that fits.
+        expected: usize,
+        /// The length passed.
+        found: usize,
+    },
+    /// The environment failed.
+    #[error("episode {episode}, step {step}: the environment failed")]
+    Environment {
+        /// Episode.
+        episode: usize,
+        /// Step t.
+        step: usize,
+        /// The environment's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A sigma schedule returned a negative or non-finite sigma.
+    #[error(
+        "episode {episode}: the sigma schedule returned {sigma}; sigma must be finite and >= 0"
+    )]
+    InvalidSigma {
+        /// Episode.
+        episode: usize,
+        /// The value returned.
+        sigma: f64,
+    },
+    /// A start-weight rule wrote a negative or non-finite g_t.
+    #[error("episode {episode}, step {step}: start weight g = {value} must be finite and >= 0")]
+    InvalidStartWeight {
+        /// Episode.
+        episode: usize,
+        /// Step t.
+        step: usize,
+        /// The value written.
+        value: f64,
+    },
+    /// A block schedule chose a parameter range that is empty or out of bounds.
+    #[error("parameter block {start}..{end} is empty or exceeds the {parameter_dim} parameters")]
+    InvalidBlock {
+        /// Start of the range.
+        start: usize,
+        /// End of the range.
+        end: usize,
+        /// The policy's parameter dimension.
+        parameter_dim: usize,
+    },
+    /// The store holds no trajectory.
+    #[error("the trajectory store is empty: there is nothing to estimate the gradient from")]
+    NoTrajectories,
+    /// The critic failed (singular or ill-conditioned A, overflowing trace, ...).
+    #[error("episode {episode}, policy-improvement iteration {iteration}: the critic failed")]
+    Critic {
+        /// Episode.
+        episode: usize,
+        /// Iteration m within the episode, from 0.
+        iteration: usize,
+        /// The critic's error.
+        #[source]
+        source: LstdError,
+    },
+    /// The update produced a non-finite theta.
+    #[error("episode {episode}, iteration {iteration}: the update made theta non-finite")]
+    NonFiniteUpdate {
+        /// Episode.
+        episode: usize,
+        /// Iteration.
+        iteration: usize,
+    },
+}

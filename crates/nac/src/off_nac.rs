@@ -1,0 +1,314 @@
+//! Off-policy natural actor-critic, the paper's Algorithm 2.
+
+use std::ops::Range;
+use std::time::Instant;
+
+use lstdq::EpisodeEnd;
+use rand::{Rng, RngCore};
+
+use crate::behaviour::draw_behaviour;
+use crate::collect::collect;
+use crate::estimate::Workspace;
+use crate::{
+    AllParameters, BlockSchedule, Environment, EpisodeRecord, Iteration, NacError, NaturalGradient,
+    Policy, SigmaSchedule, StartWeightRule, Trajectory, TrajectoryStore, ValidOffNacConfig,
+};
+
+/// The off-NAC learner (Algorithm 2): call [`OffNac::run_episode`] once per learning
+/// episode l = 0, 1, 2, ...
+///
+/// Per episode it draws the behaviour parameters Xi_l ~ N(theta_l, sigma_l^2 I) (line 3),
+/// generates a trajectory with them (lines 4-8), sets its start weights g (line 9), stores it
+/// among the last K (lines 2 and 10), and from episode K0 on runs M policy-improvement
+/// iterations over all stored trajectories at the current theta (lines 11-32).
+///
+/// The sigma schedule, the start-weight rule and the block schedule default to the config's
+/// built-ins and [`AllParameters`]; replace them with [`OffNac::with_sigma_schedule`],
+/// [`OffNac::with_start_weight_rule`] and [`OffNac::with_block_schedule`] (the hierarchical
+/// off-NAC of section 3.2 is a block schedule over tree layers).
+pub struct OffNac<P: Policy> {
+    policy: P,
+    config: ValidOffNacConfig,
+    theta: Vec<f64>,
+    xi: Vec<f64>,
+    store: TrajectoryStore,
+    sigma_schedule: Box<dyn SigmaSchedule + Send>,
+    start_rule: Box<dyn StartWeightRule + Send>,
+    blocks: Box<dyn BlockSchedule + Send>,
+    workspace: Workspace,
+    start_weights: Vec<f64>,
+    episode: usize,
+    last_terminal: bool,
+}
+
+impl<P: Policy> OffNac<P> {
+    /// A learner for `policy` starting from theta_0 = `theta0`.
+    pub fn new(policy: P, theta0: Vec<f64>, config: ValidOffNacConfig) -> Result<Self, NacError> {
+        check_theta(&policy, &theta0)?;
+        let settings = config.get();
+        let workspace = Workspace::new(config.lstd_params(), config.solve_options());
+        Ok(Self {
+            xi: theta0.clone(),
+            theta: theta0,
+            store: TrajectoryStore::new(settings.capacity),
+            sigma_schedule: Box::new(settings.exploration),
+            start_rule: Box::new(settings.start_weights),
+            blocks: Box::new(AllParameters),
+            workspace,
+            start_weights: Vec::new(),
+            episode: 0,
+            last_terminal: false,
+            policy,
+            config,
+        })
+    }
+
+    /// Replaces the sigma schedule of eq. 21 (lines 3 and 33).
+    pub fn with_sigma_schedule(mut self, schedule: Box<dyn SigmaSchedule + Send>) -> Self {
+        self.sigma_schedule = schedule;
+        self
+    }
+
+    /// Replaces the start-weight rule (line 9).
+    pub fn with_start_weight_rule(mut self, rule: Box<dyn StartWeightRule + Send>) -> Self {
+        self.start_rule = rule;
+        self
+    }
+
+    /// Replaces the choice of trained coordinates per iteration (section 3.2, eq. 25).
+    pub fn with_block_schedule(mut self, blocks: Box<dyn BlockSchedule + Send>) -> Self {
+        self.blocks = blocks;
+        self
+    }
+
+    /// The current target parameters theta.
+    pub fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+
+    /// Sets theta (for example to evaluate a policy, or to restart from saved parameters).
+    pub fn set_theta(&mut self, theta: &[f64]) -> Result<(), NacError> {
+        check_theta(&self.policy, theta)?;
+        self.theta.copy_from_slice(theta);
+        Ok(())
+    }
+
+    /// The policy family.
+    pub fn policy(&self) -> &P {
+        &self.policy
+    }
+
+    /// The validated settings.
+    pub fn config(&self) -> &ValidOffNacConfig {
+        &self.config
+    }
+
+    /// The stored trajectories D^{1:K}.
+    pub fn store(&self) -> &TrajectoryStore {
+        &self.store
+    }
+
+    /// The index l of the next episode.
+    pub fn episode(&self) -> usize {
+        self.episode
+    }
+
+    /// Stores a trajectory collected elsewhere (see [`Trajectory::from_recorded`]) as D^1;
+    /// its start weights are set by the learner's rule.
+    pub fn push_trajectory(&mut self, mut trajectory: Trajectory) -> Result<(), NacError> {
+        self.set_start_weights(&mut trajectory)?;
+        self.store.push(trajectory);
+        Ok(())
+    }
+
+    /// One learning episode l of Algorithm 2 (lines 2-33), returning its record.
+    ///
+    /// On an error the learner stays usable: a failed collection stores nothing; a failed
+    /// improvement iteration keeps the stored trajectory and the updates of earlier
+    /// iterations.
+    pub fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
+    where
+        E: Environment<Observation = P::Observation>,
+        R: Rng,
+    {
+        let l = self.episode;
+        let clock = Instant::now();
+        // Line 3: Xi_l ~ N(theta_l, sigma_l^2 I).
+        let sigma = self.sigma_schedule.sigma(l);
+        if !(sigma.is_finite() && sigma >= 0.0) {
+            return Err(NacError::InvalidSigma { episode: l, sigma });
+        }
+        draw_behaviour(&self.theta, sigma, rng, &mut self.xi);
+        // Lines 4-8: generate the trajectory, reusing the buffers of the one dismissed last.
+        let mut trajectory = self.store.take_spare().unwrap_or_else(|| {
+            Trajectory::empty(
+                self.policy.encoding_dim(),
+                self.policy.value_dim(),
+                self.policy.parameter_dim(),
+            )
+        });
+        collect(
+            &self.policy,
+            env,
+            &self.xi,
+            sigma,
+            self.config.get().max_steps,
+            l,
+            self.last_terminal,
+            rng,
+            &mut trajectory,
+        )?;
+        // Line 9: start weights.
+        self.set_start_weights(&mut trajectory)?;
+        self.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
+        let mut record = EpisodeRecord {
+            episode: l,
+            steps: trajectory.len(),
+            started_fresh: trajectory.started_fresh(),
+            terminal: self.last_terminal,
+            total_reward: trajectory.total_reward(),
+            collisions: trajectory.collisions(),
+            successes: trajectory.successes(),
+            sigma,
+            behaviour_theta: self.xi.clone(),
+            theta: Vec::new(),
+            iterations: Vec::new(),
+            stored_trajectories: 0,
+            collect_time: clock.elapsed(),
+        };
+        // Lines 2 and 10: store as D^1, dismissing the oldest.
+        self.store.push(trajectory);
+        self.episode += 1;
+        record.stored_trajectories = self.store.len();
+
+        // Lines 11-32.
+        let settings = self.config.get();
+        if l >= settings.initial_trajectories {
+            for iteration in 0..settings.iterations {
+                let block = self.next_block(l, iteration, rng)?;
+                let gradient = self.estimate(block, l, iteration)?;
+                let step_factor = self.apply(&gradient, l, iteration)?;
+                record.iterations.push(Iteration {
+                    gradient,
+                    step_factor,
+                });
+            }
+        }
+        record.theta = self.theta.clone();
+        Ok(record)
+    }
+
+    /// The natural gradient at the current theta for the coordinates `block` from every
+    /// stored trajectory (lines 14-30), without changing theta.
+    pub fn natural_gradient(&mut self, block: Range<usize>) -> Result<NaturalGradient, NacError> {
+        check_block(&block, self.policy.parameter_dim())?;
+        self.estimate(block, self.episode, 0)
+    }
+
+    fn next_block(
+        &mut self,
+        episode: usize,
+        iteration: usize,
+        rng: &mut dyn RngCore,
+    ) -> Result<Range<usize>, NacError> {
+        let n = self.policy.parameter_dim();
+        let block = self.blocks.block(episode, iteration, n, rng);
+        check_block(&block, n)?;
+        Ok(block)
+    }
+
+    fn estimate(
+        &mut self,
+        block: Range<usize>,
+        episode: usize,
+        iteration: usize,
+    ) -> Result<NaturalGradient, NacError> {
+        self.workspace.estimate(
+            &self.policy,
+            &self.theta,
+            block,
+            self.store.iter(),
+            episode,
+            iteration,
+        )
+    }
+
+    /// Line 31: theta[block] <- theta[block] + f eta.
+    fn apply(
+        &mut self,
+        gradient: &NaturalGradient,
+        episode: usize,
+        iteration: usize,
+    ) -> Result<f64, NacError> {
+        let factor = self.config.get().step_size.factor(&gradient.eta);
+        apply_step(&mut self.theta, gradient, factor, episode, iteration)?;
+        Ok(factor)
+    }
+
+    fn set_start_weights(&mut self, trajectory: &mut Trajectory) -> Result<(), NacError> {
+        let mut g = std::mem::take(&mut self.start_weights);
+        g.clear();
+        g.resize(trajectory.len(), 0.0);
+        self.start_rule.start_weights(trajectory, &mut g);
+        if let Some(step) = g.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+            let value = g[step];
+            self.start_weights = g;
+            return Err(NacError::InvalidStartWeight {
+                episode: trajectory.episode(),
+                step,
+                value,
+            });
+        }
+        std::mem::swap(&mut trajectory.start_weights, &mut g);
+        self.start_weights = g;
+        Ok(())
+    }
+}
+
+pub(crate) fn apply_step(
+    theta: &mut [f64],
+    gradient: &NaturalGradient,
+    factor: f64,
+    episode: usize,
+    iteration: usize,
+) -> Result<(), NacError> {
+    let block = gradient.block.clone();
+    let updated: Vec<f64> = theta[block.clone()]
+        .iter()
+        .zip(&gradient.eta)
+        .map(|(t, e)| t + factor * e)
+        .collect();
+    if updated.iter().any(|v| !v.is_finite()) {
+        return Err(NacError::NonFiniteUpdate { episode, iteration });
+    }
+    theta[block].copy_from_slice(&updated);
+    Ok(())
+}
+
+pub(crate) fn check_theta<P: Policy>(policy: &P, theta: &[f64]) -> Result<(), NacError> {
+    if theta.len() != policy.parameter_dim() {
+        return Err(NacError::ParameterLength {
+            expected: policy.parameter_dim(),
+            found: theta.len(),
+        });
+    }
+    if let Some(index) = theta.iter().position(|v| !v.is_finite()) {
+        return Err(NacError::NonFiniteTheta {
+            index,
+            value: theta[index],
+        });
+    }
+    Ok(())
+}
+
+fn check_block(block: &Range<usize>, parameter_dim: usize) -> Result<(), NacError> {
+    if block.start < block.end && block.end <= parameter_dim {
+        Ok(())
+    } else {
+        Err(NacError::InvalidBlock {
+            start: block.start,
+            end: block.end,
+            parameter_dim,
+        })
+    }
+}

@@ -1,0 +1,408 @@
+//! Stored trajectories D^k (Algorithm 2, line 10) and the store of the last K of them
+//! (line 2).
+
+use std::collections::VecDeque;
+
+use lstdq::EpisodeEnd;
+
+use crate::{NacError, Policy, StepInfo};
+
+/// One stored trajectory D^k = {T, s_{0:T}, a_{0:T-1}, r_{1:T}, g_{0:T-1}, b_Xi}: everything
+/// needed to recompute rho_t = pi_theta(a_t | s_t) / b(a_t | s_t) and the compatible features
+/// at any later theta.
+///
+/// States are kept as the policy's theta-independent encodings (s_0 .. s_{T-1}) and value
+/// features psi(s_0) .. psi(s_T) (zeros for a terminal s_T). The behaviour policy is kept
+/// both as its parameters Xi and as log b(a_t | s_t) for every taken action, so rho never
+/// needs the behaviour policy re-evaluated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    pub(crate) episode: usize,
+    pub(crate) started_fresh: bool,
+    pub(crate) sigma: f64,
+    pub(crate) behaviour_theta: Vec<f64>,
+    pub(crate) encoding_dim: usize,
+    pub(crate) value_dim: usize,
+    pub(crate) encodings: Vec<f64>,
+    pub(crate) actions: Vec<usize>,
+    pub(crate) behaviour_log_probabilities: Vec<f64>,
+    pub(crate) value_features: Vec<f64>,
+    pub(crate) rewards: Vec<f64>,
+    pub(crate) info: Vec<StepInfo>,
+    pub(crate) start_weights: Vec<f64>,
+    pub(crate) end: EpisodeEnd,
+}
+
+/// A trajectory recorded elsewhere, to be checked and stored with
+/// [`Trajectory::from_recorded`] (for offline data, or for a task driven by its own loop).
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedTrajectory<'a> {
+    /// The episode index to report in errors and records.
+    pub episode: usize,
+    /// The behaviour parameters Xi that generated it.
+    pub behaviour_theta: &'a [f64],
+    /// The sigma Xi was drawn with.
+    pub sigma: f64,
+    /// Encodings of s_0 .. s_{T-1}, T x encoding_dim, row by row.
+    pub encodings: &'a [f64],
+    /// Actions a_0 .. a_{T-1}.
+    pub actions: &'a [usize],
+    /// log b(a_t | s_t); `None` recomputes it from `behaviour_theta`.
+    pub behaviour_log_probabilities: Option<&'a [f64]>,
+    /// psi(s_0) .. psi(s_T), (T + 1) x value_dim.
+    pub value_features: &'a [f64],
+    /// r_1 .. r_T.
+    pub rewards: &'a [f64],
+    /// Per-step events; `None` means none happened.
+    pub info: Option<&'a [StepInfo]>,
+    /// How the episode ended.
+    pub end: EpisodeEnd,
+}
+
+impl Trajectory {
+    pub(crate) fn empty(encoding_dim: usize, value_dim: usize, parameter_dim: usize) -> Self {
+        Self {
+            episode: 0,
+            started_fresh: true,
+            sigma: 0.0,
+            behaviour_theta: vec![0.0; parameter_dim],
+            encoding_dim,
+            value_dim,
+            encodings: Vec::new(),
+            actions: Vec::new(),
+            behaviour_log_probabilities: Vec::new(),
+            value_features: Vec::new(),
+            rewards: Vec::new(),
+            info: Vec::new(),
+            start_weights: Vec::new(),
+            end: EpisodeEnd::Truncated,
+        }
+    }
+
+    /// Empties the trajectory but keeps its buffers.
+    pub(crate) fn clear(&mut self) {
+        self.encodings.clear();
+        self.actions.clear();
+        self.behaviour_log_probabilities.clear();
+        self.value_features.clear();
+        self.rewards.clear();
+        self.info.clear();
+        self.start_weights.clear();
+    }
+
+    /// Checks a recorded trajectory against `policy` and stores it with start weights g_0 = 1.
+    /// Every shape, action, log-probability, feature and reward is checked; a taken action
+    /// with behaviour probability zero is [`NacError::ZeroBehaviourProbability`].
+    pub fn from_recorded<P: Policy>(
+        recorded: &RecordedTrajectory<'_>,
+        policy: &P,
+    ) -> Result<Self, NacError> {
+        let (e, p, n) = (
+            policy.encoding_dim(),
+            policy.value_dim(),
+            policy.parameter_dim(),
+        );
+        let t_len = recorded.rewards.len();
+        let episode = recorded.episode;
+        let shape = |what, expected: usize, found: usize| {
+            if expected == found {
+                Ok(())
+            } else {
+                Err(NacError::TrajectoryShape {
+                    what,
+                    expected,
+                    found,
+                })
+            }
+        };
+        shape("rewards (at least one transition)", t_len.max(1), t_len)?;
+        shape("behaviour_theta", n, recorded.behaviour_theta.len())?;
+        shape("encodings", t_len * e, recorded.encodings.len())?;
+        shape("actions", t_len, recorded.actions.len())?;
+        shape(
+            "value_features",
+            (t_len + 1) * p,
+            recorded.value_features.len(),
+        )?;
+        if let Some(lb) = recorded.behaviour_log_probabilities {
+            shape("behaviour_log_probabilities", t_len, lb.len())?;
+        }
+        if let Some(info) = recorded.info {
+            shape("info", t_len, info.len())?;
+        }
+        if !(recorded.sigma.is_finite() && recorded.sigma >= 0.0) {
+            return Err(NacError::InvalidSigma {
+                episode,
+                sigma: recorded.sigma,
+            });
+        }
+        let mut trajectory = Trajectory::empty(e, p, n);
+        trajectory.episode = episode;
+        trajectory.sigma = recorded.sigma;
+        trajectory
+            .behaviour_theta
+            .copy_from_slice(recorded.behaviour_theta);
+        for t in 0..t_len {
+            let encoding = &recorded.encodings[t * e..(t + 1) * e];
+            let action = recorded.actions[t];
+            check_action(episode, t, action, policy.action_count())?;
+            check_finite(episode, t, "encoding", encoding)?;
+            check_finite(
+                episode,
+                t,
+                "value features",
+                &recorded.value_features[t * p..(t + 1) * p],
+            )?;
+            let log_b = match recorded.behaviour_log_probabilities {
+                Some(lb) => lb[t],
+                None => policy.log_probability(recorded.behaviour_theta, encoding, action),
+            };
+            check_behaviour_log_probability(episode, t, action, log_b)?;
+            let reward = recorded.rewards[t];
+            if !reward.is_finite() {
+                return Err(NacError::NonFiniteReward {
+                    episode,
+                    step: t,
+                    reward,
+                });
+            }
+            trajectory.behaviour_log_probabilities.push(log_b);
+        }
+        check_finite(
+            episode,
+            t_len,
+            "value features",
+            &recorded.value_features[t_len * p..],
+        )?;
+        trajectory.encodings.extend_from_slice(recorded.encodings);
+        trajectory.actions.extend_from_slice(recorded.actions);
+        trajectory
+            .value_features
+            .extend_from_slice(recorded.value_features);
+        trajectory.rewards.extend_from_slice(recorded.rewards);
+        match recorded.info {
+            Some(info) => trajectory.info.extend_from_slice(info),
+            None => trajectory.info.resize(t_len, StepInfo::default()),
+        }
+        trajectory.start_weights.resize(t_len, 0.0);
+        trajectory.start_weights[0] = 1.0;
+        trajectory.end = recorded.end;
+        if recorded.end == EpisodeEnd::Terminal {
+            trajectory.value_features[t_len * p..].fill(0.0);
+        }
+        Ok(trajectory)
+    }
+
+    /// The number of transitions T.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// True when there is no transition (never the case for a stored trajectory).
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// The episode it was collected in.
+    pub fn episode(&self) -> usize {
+        self.episode
+    }
+
+    /// Whether the episode began at a start state (rather than continuing the previous one).
+    pub fn started_fresh(&self) -> bool {
+        self.started_fresh
+    }
+
+    /// The sigma of eq. 21 its behaviour parameters were drawn with.
+    pub fn sigma(&self) -> f64 {
+        self.sigma
+    }
+
+    /// The behaviour parameters Xi.
+    pub fn behaviour_theta(&self) -> &[f64] {
+        &self.behaviour_theta
+    }
+
+    /// Encodings of s_0 .. s_{T-1}, row by row.
+    pub fn encodings(&self) -> &[f64] {
+        &self.encodings
+    }
+
+    /// The encoding of s_t.
+    pub fn encoding(&self, t: usize) -> &[f64] {
+        &self.encodings[t * self.encoding_dim..(t + 1) * self.encoding_dim]
+    }
+
+    /// Actions a_0 .. a_{T-1}.
+    pub fn actions(&self) -> &[usize] {
+        &self.actions
+    }
+
+    /// log b(a_t | s_t) for every taken action.
+    pub fn behaviour_log_probabilities(&self) -> &[f64] {
+        &self.behaviour_log_probabilities
+    }
+
+    /// psi(s_0) .. psi(s_T), row by row ((T + 1) x p; psi(s_T) = 0 when terminal).
+    pub fn value_features(&self) -> &[f64] {
+        &self.value_features
+    }
+
+    /// Rewards r_1 .. r_T.
+    pub fn rewards(&self) -> &[f64] {
+        &self.rewards
+    }
+
+    /// Events of each step.
+    pub fn info(&self) -> &[StepInfo] {
+        &self.info
+    }
+
+    /// Start weights g_0 .. g_{T-1} (section 2.3).
+    pub fn start_weights(&self) -> &[f64] {
+        &self.start_weights
+    }
+
+    /// How the episode ended.
+    pub fn end(&self) -> EpisodeEnd {
+        self.end
+    }
+
+    /// The sum of rewards.
+    pub fn total_reward(&self) -> f64 {
+        self.rewards.iter().sum()
+    }
+
+    /// The number of steps whose [`StepInfo::collision`] is set.
+    pub fn collisions(&self) -> usize {
+        self.info.iter().filter(|i| i.collision).count()
+    }
+
+    /// The number of steps whose [`StepInfo::success`] is set.
+    pub fn successes(&self) -> usize {
+        self.info.iter().filter(|i| i.success).count()
+    }
+}
+
+/// The last K trajectories D^{1:K} (Algorithm 2, line 2): pushing a new one beyond K
+/// dismisses the oldest, whose buffers are reused for the next episode.
+#[derive(Debug, Clone)]
+pub struct TrajectoryStore {
+    capacity: usize,
+    trajectories: VecDeque<Trajectory>,
+    spare: Option<Trajectory>,
+}
+
+impl TrajectoryStore {
+    /// An empty store for K = `capacity` trajectories (K >= 1 is the config's business; a
+    /// zero capacity is raised to one).
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity: capacity.max(1),
+            trajectories: VecDeque::with_capacity(capacity.max(1)),
+            spare: None,
+        }
+    }
+
+    /// K.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// The number of trajectories held, min(l + 1, K) after episode l.
+    pub fn len(&self) -> usize {
+        self.trajectories.len()
+    }
+
+    /// True when nothing is stored yet.
+    pub fn is_empty(&self) -> bool {
+        self.trajectories.is_empty()
+    }
+
+    /// Stores `trajectory` as D^1, dismissing the oldest when K are held.
+    pub fn push(&mut self, trajectory: Trajectory) {
+        if self.trajectories.len() == self.capacity {
+            self.spare = self.trajectories.pop_back();
+        }
+        self.trajectories.push_front(trajectory);
+    }
+
+    /// The stored trajectories, newest (D^1) first.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = &Trajectory> {
+        self.trajectories.iter()
+    }
+
+    /// D^k, k = 1 for the newest.
+    pub fn get(&self, k: usize) -> Option<&Trajectory> {
+        k.checked_sub(1).and_then(|i| self.trajectories.get(i))
+    }
+
+    /// A trajectory whose buffers can be reused (the last one dismissed), if any.
+    pub(crate) fn take_spare(&mut self) -> Option<Trajectory> {
+        self.spare.take()
+    }
+}
+
+pub(crate) fn check_action(
+    episode: usize,
+    step: usize,
+    action: usize,
+    action_count: usize,
+) -> Result<(), NacError> {
+    if action < action_count {
+        Ok(())
+    } else {
+        Err(NacError::InvalidAction {
+            episode,
+            step,
+            action,
+            action_count,
+        })
+    }
+}
+
+pub(crate) fn check_behaviour_log_probability(
+    episode: usize,
+    step: usize,
+    action: usize,
+    log_b: f64,
+) -> Result<(), NacError> {
+    if log_b == f64::NEG_INFINITY {
+        Err(NacError::ZeroBehaviourProbability {
+            episode,
+            step,
+            action,
+        })
+    } else if log_b.is_nan() || log_b > 0.0 {
+        // log b > 0 would be a probability above one (allowing rounding at 0).
+        if log_b > 1e-12 || log_b.is_nan() {
+            Err(NacError::InvalidLogProbability {
+                episode,
+                step,
+                action,
+                value: log_b,
+            })
+        } else {
+            Ok(())
+        }
+    } else {
+        Ok(())
+    }
+}
+
+pub(crate) fn check_finite(
+    episode: usize,
+    step: usize,
+    what: &'static str,
+    values: &[f64],
+) -> Result<(), NacError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(NacError::NonFiniteFeature {
+            episode,
+            step,
+            what,
+        })
+    }
+}
