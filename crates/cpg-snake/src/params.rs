@@ -72,7 +72,7 @@ impl Default for SnakeParams {
             substeps: 1,
             solver_iterations: 4,
             gravity: 9.81,
-            lateral_friction: 1.0,
+            lateral_friction: 3.0,
             rolling_friction: 0.02,
             wall_friction: 0.3,
             servo_stiffness: 30.0,

@@ -120,6 +120,17 @@ pub struct Snake {
     fingerprint: u64,
 }
 
+impl std::fmt::Debug for Snake {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Snake")
+            .field("step", &self.step)
+            .field("lambda", &self.cpg.lambda())
+            .field("head", &self.head())
+            .field("contact", &self.contact)
+            .finish_non_exhaustive()
+    }
+}
+
 const ROBOT_GROUP: Group = Group::GROUP_1;
 const WALL_GROUP: Group = Group::GROUP_2;
 

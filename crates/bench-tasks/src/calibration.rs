@@ -1,0 +1,232 @@
+//! The controllers the simulator is calibrated against, and a rollout that measures them.
+//!
+//! [`PaperPolicy`] is the paper's stochastic impulse policy, eq. 28-30, with the two published
+//! parameter vectors [`THETA_BEFORE`] and [`THETA_AFTER`] (section 4.2). It is a small,
+//! self-contained copy for calibration; the learning code uses the shared implementation in
+//! `hier-policy`. [`WallAvoider`] is a hand-written controller that turns away from near
+//! walls; [`NeverTurn`] never sends an impulse.
+
+use crate::{CrankConfig, CrankTask, EpisodeEnd, TaskError};
+use cpg_snake::{LinkPose, Observation, Point};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::{PI, TAU};
+
+/// The paper's theta before learning, section 4.2: "soon hit the wall and got stuck".
+pub const THETA_BEFORE: [f64; 4] = [-7.52, -4.75, -1.68, -5.46];
+/// The paper's theta after learning: passes the course repeatedly.
+pub const THETA_AFTER: [f64; 4] = [-33.52, -5.64, -18.45, -6.06];
+
+/// Centres of the eight Gaussians of eq. 30 over (d, nu).
+pub const MU_D: [f64; 8] = [0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0];
+/// See [`MU_D`].
+pub const MU_NU: [f64; 8] = [
+    0.0,
+    0.0,
+    2.0 * PI / 3.0,
+    2.0 * PI / 3.0,
+    2.0 * PI,
+    2.0 * PI,
+    4.0 * PI / 3.0,
+    4.0 * PI / 3.0,
+];
+/// Width sigma_d of the Gaussians in d (m).
+pub const SIGMA_D: f64 = 0.3;
+/// Width sigma_nu of the Gaussians in nu (rad).
+pub const SIGMA_NU: f64 = 2.0 * PI / 3.0;
+
+/// The eight normalised Gaussians psi_i(d, nu) of eq. 30.
+pub fn basis(d: f64, nu: f64) -> [f64; 8] {
+    let mut g = [0.0; 8];
+    let mut sum = 0.0;
+    for i in 0..8 {
+        let zd = (d - MU_D[i]) / SIGMA_D;
+        let zn = (nu - MU_NU[i]) / SIGMA_NU;
+        g[i] = (-0.5 * (zd * zd + zn * zn)).exp();
+        sum += g[i];
+    }
+    if sum > 0.0 {
+        for x in &mut g {
+            *x /= sum;
+        }
+    }
+    g
+}
+
+/// Eq. 29-30: the probability of an impulse,
+/// `p = 1 / (1 + exp(-Psi0 cos(Lambda - 1.5) + 10))`, `Psi0 = sum_i theta_i (psi_i - psi_{i+4})`.
+pub fn impulse_probability(theta: &[f64; 4], obs: &Observation) -> f64 {
+    let psi = basis(obs.d, obs.nu);
+    let psi0: f64 = (0..4).map(|i| theta[i] * (psi[i] - psi[i + 4])).sum();
+    1.0 / (1.0 + (-psi0 * (obs.lambda - 1.5).cos() + 10.0).exp())
+}
+
+/// A controller for the calibration rollouts.
+pub trait Controller {
+    /// The action (0 or 1) for observation `obs`; `rng` is the controller's own generator.
+    fn act(&mut self, obs: &Observation, rng: &mut ChaCha8Rng) -> usize;
+}
+
+/// The paper's policy, eq. 28: `a ~ Bernoulli(p)` with `p` from [`impulse_probability`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaperPolicy {
+    /// theta_1..theta_4.
+    pub theta: [f64; 4],
+}
+
+impl Controller for PaperPolicy {
+    fn act(&mut self, obs: &Observation, rng: &mut ChaCha8Rng) -> usize {
+        usize::from(rng.random::<f64>() < impulse_probability(&self.theta, obs))
+    }
+}
+
+/// Never sends an impulse: the robot goes straight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NeverTurn;
+
+impl Controller for NeverTurn {
+    fn act(&mut self, _obs: &Observation, _rng: &mut ChaCha8Rng) -> usize {
+        0
+    }
+}
+
+/// A hand-written wall avoider. When the nearest wall is closer than `near` (m) or lies
+/// within `ahead` (rad) of straight ahead, it turns away from it: a left turn when the wall is
+/// on the right (nu in [pi, 2 pi)), a right turn when it is on the left. A turn is a burst of
+/// impulses sent while the CPG phase is in the window that turns the robot that way
+/// (`cos(Lambda - 1.5) > 0.5` for left, `< -0.5` for right, the paper's own phase rule, eq. 29).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallAvoider {
+    /// Distance below which the robot turns away from the wall (m).
+    pub near: f64,
+    /// Angular half-width of "ahead" (rad).
+    pub ahead: f64,
+}
+
+impl Default for WallAvoider {
+    fn default() -> Self {
+        Self {
+            near: 0.7,
+            ahead: 1.0,
+        }
+    }
+}
+
+impl Controller for WallAvoider {
+    fn act(&mut self, obs: &Observation, _rng: &mut ChaCha8Rng) -> usize {
+        let wall_on_right = obs.nu >= PI;
+        // Angle of the wall from straight ahead, in [0, pi].
+        let off_ahead = if wall_on_right { TAU - obs.nu } else { obs.nu };
+        let threatened = obs.d < self.near || off_ahead < self.ahead;
+        if !threatened {
+            return 0;
+        }
+        let c = (obs.lambda - 1.5).cos();
+        usize::from(if wall_on_right { c > 0.5 } else { c < -0.5 })
+    }
+}
+
+/// One row of a rollout's trace.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraceRow {
+    /// Observation before the action.
+    pub observation: Observation,
+    /// The action taken.
+    pub action: usize,
+    /// Head position after the step.
+    pub head: Point,
+    /// Whether this step passed the exit.
+    pub passed: bool,
+}
+
+/// What a calibration rollout measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RolloutSummary {
+    /// Steps simulated.
+    pub steps: usize,
+    /// Step (1-based) of the first pass, if any.
+    pub first_pass_step: Option<usize>,
+    /// Number of passes.
+    pub passes: u64,
+    /// Step of the first wall contact, if any.
+    pub first_contact_step: Option<usize>,
+    /// Steps in contact with a wall (only more than one under `WallRule::Continue`).
+    pub contact_steps: usize,
+    /// Impulses sent.
+    pub impulses: usize,
+    /// Highest progress along the centre line reached before the first pass (m).
+    pub max_progress: f64,
+    /// Per-step trace, when asked for.
+    pub trace: Vec<TraceRow>,
+    /// Body outlines (link poses) every `snapshot_every` steps, when asked for.
+    pub bodies: Vec<(usize, Vec<LinkPose>)>,
+}
+
+/// Runs `controller` in one long episode of `max_steps` from a start state of `config`
+/// (the task seeded with `seed`, the controller's generator with `seed + 1`), as in the
+/// paper's 13,000-step control task of figure 3. Under `WallRule::EndEpisode` the run stops at
+/// the first wall contact; after a pass the course restarts and the run goes on.
+/// `record` keeps the per-step trace and a body outline every 1000 steps, and after every
+/// contact.
+pub fn rollout<C: Controller>(
+    config: &CrankConfig,
+    seed: u64,
+    controller: &mut C,
+    max_steps: usize,
+    record: bool,
+) -> Result<RolloutSummary, TaskError> {
+    let config = CrankConfig {
+        episode_length: max_steps,
+        ..config.clone()
+    };
+    let mut task = CrankTask::new(config, seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(1));
+    let mut obs = task.begin_episode()?.observation;
+    let mut s = RolloutSummary {
+        steps: 0,
+        first_pass_step: None,
+        passes: 0,
+        first_contact_step: None,
+        contact_steps: 0,
+        impulses: 0,
+        max_progress: task.progress(),
+        trace: Vec::new(),
+        bodies: Vec::new(),
+    };
+    if record {
+        s.bodies.push((0, task.snake().link_poses()));
+    }
+    for t in 1..=max_steps {
+        let a = controller.act(&obs, &mut rng);
+        let out = task.step(a)?;
+        s.steps = t;
+        s.impulses += a;
+        if out.contact {
+            s.contact_steps += 1;
+            s.first_contact_step.get_or_insert(t);
+        }
+        if out.passed {
+            s.passes += 1;
+            s.first_pass_step.get_or_insert(t);
+        }
+        if s.first_pass_step.is_none() {
+            s.max_progress = s.max_progress.max(out.progress);
+        }
+        if record {
+            s.trace.push(TraceRow {
+                observation: obs,
+                action: a,
+                head: task.snake().head(),
+                passed: out.passed,
+            });
+            if t % 1000 == 0 || out.end == Some(EpisodeEnd::Crash) {
+                s.bodies.push((t, task.snake().link_poses()));
+            }
+        }
+        obs = out.observation;
+        if out.end.is_some() {
+            break;
+        }
+    }
+    Ok(s)
+}
