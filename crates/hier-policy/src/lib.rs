@@ -6,5 +6,11 @@
 
 pub mod cpg;
 pub mod gaussians;
+mod hierarchical;
+mod release;
+mod tree;
 
-pub use cpg::{CpgObservation, FlatCpgPolicy, THETA_AFTER, THETA_BEFORE};
+pub use cpg::{CpgObservation, FlatBasis, FlatCpgPolicy, THETA_AFTER, THETA_BEFORE};
+pub use hierarchical::HierarchicalCpgPolicy;
+pub use release::{LayerRelease, ReleaseError};
+pub use tree::{BinaryTree, MAX_HEIGHT, TreeHeightError, zeta};

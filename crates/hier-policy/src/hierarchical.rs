@@ -1,0 +1,306 @@
+//! The hierarchical CPG impulse policy of section 4.3: eq. 29 with Psi^0 given by a binary
+//! tree of height 5 over the 32 leaf Gaussians of Table 3 (eq. 31-32).
+
+use std::ops::Range;
+
+use nac::{Policy, logistic};
+use rand::Rng;
+
+use crate::BinaryTree;
+use crate::cpg::{
+    CpgObservation, IMPULSE, LOGIT_BIAS, NO_IMPULSE, PHASE_OFFSET, bernoulli_log_probability,
+    bernoulli_score,
+};
+use crate::gaussians::{LEAVES, leaf_basis};
+
+const HEIGHT: usize = 5;
+const PARAMETERS: usize = 62;
+const NODES: usize = 63;
+
+/// The CPG impulse policy with the tree parameterisation of section 4.3: 62 parameters
+/// theta^n_i on five layers (layout of [`BinaryTree`]), Psi^0 = sum_i Theta_i Psi^5_i.
+///
+/// Encoding: `[cos(Lambda - 1.5), Psi^5_1, ..., Psi^5_32]`; value basis: the 32 leaves
+/// (section 4.3). The compatible feature of theta^n_i is (a - p) psi^n_i cos(Lambda - 1.5)
+/// (section 4.3), for any block of coordinates; training a layer means using
+/// [`BinaryTree::layer_range`] as the block (see [`LayerRelease`](crate::LayerRelease)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HierarchicalCpgPolicy {
+    tree: BinaryTree,
+}
+
+impl Default for HierarchicalCpgPolicy {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl HierarchicalCpgPolicy {
+    /// The policy of section 4.3 (N = 5).
+    pub fn new() -> Self {
+        Self {
+            tree: BinaryTree::new(HEIGHT).expect("height 5 is valid"),
+        }
+    }
+
+    /// The tree.
+    pub fn tree(&self) -> BinaryTree {
+        self.tree
+    }
+
+    /// Initial parameters: layer 1 = `top` (wall on the left, wall on the right), every lower
+    /// layer one; see [`BinaryTree::initial_parameters`].
+    pub fn initial_theta(&self, top: [f64; 2]) -> Vec<f64> {
+        self.tree.initial_parameters(top)
+    }
+
+    /// Psi^0 at `observation` (eq. 31).
+    pub fn psi0(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
+        let mut leaves = [0.0; LEAVES];
+        leaf_basis(observation.d, observation.nu, &mut leaves);
+        self.tree.output(theta, &leaves)
+    }
+
+    fn coefficients(&self, theta: &[f64]) -> [f64; LEAVES] {
+        let mut coefficients = [0.0; LEAVES];
+        self.tree.effective_coefficients(theta, &mut coefficients);
+        coefficients
+    }
+
+    fn logit(coefficients: &[f64; LEAVES], encoding: &[f64]) -> f64 {
+        let psi0: f64 = coefficients
+            .iter()
+            .zip(&encoding[1..1 + LEAVES])
+            .map(|(c, x)| c * x)
+            .sum();
+        encoding[0] * psi0 - LOGIT_BIAS
+    }
+}
+
+impl Policy for HierarchicalCpgPolicy {
+    type Observation = CpgObservation;
+
+    fn action_count(&self) -> usize {
+        2
+    }
+
+    fn parameter_dim(&self) -> usize {
+        PARAMETERS
+    }
+
+    fn encoding_dim(&self) -> usize {
+        1 + LEAVES
+    }
+
+    fn value_dim(&self) -> usize {
+        LEAVES
+    }
+
+    fn encode(&self, observation: &CpgObservation, encoding: &mut [f64]) {
+        encoding[0] = (observation.lambda - PHASE_OFFSET).cos();
+        let mut leaves = [0.0; LEAVES];
+        leaf_basis(observation.d, observation.nu, &mut leaves);
+        encoding[1..1 + LEAVES].copy_from_slice(&leaves);
+    }
+
+    fn value_features(&self, observation: &CpgObservation, features: &mut [f64]) {
+        let mut leaves = [0.0; LEAVES];
+        leaf_basis(observation.d, observation.nu, &mut leaves);
+        features[..LEAVES].copy_from_slice(&leaves);
+    }
+
+    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
+        bernoulli_log_probability(Self::logit(&self.coefficients(theta), encoding), action)
+    }
+
+    fn compatible_features(
+        &self,
+        theta: &[f64],
+        encoding: &[f64],
+        action: usize,
+        block: Range<usize>,
+        features: &mut [f64],
+    ) -> f64 {
+        let mut log_p = [0.0];
+        self.compatible_features_batch(theta, encoding, &[action], block, features, &mut log_p);
+        log_p[0]
+    }
+
+    fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
+        let logit = Self::logit(&self.coefficients(theta), encoding);
+        if rng.random::<f64>() < logistic(logit) {
+            IMPULSE
+        } else {
+            NO_IMPULSE
+        }
+    }
+
+    fn log_probabilities(
+        &self,
+        theta: &[f64],
+        encodings: &[f64],
+        actions: &[usize],
+        log_probabilities: &mut [f64],
+    ) {
+        let coefficients = self.coefficients(theta);
+        let e = 1 + LEAVES;
+        for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
+            let logit = Self::logit(&coefficients, &encodings[t * e..(t + 1) * e]);
+            *out = bernoulli_log_probability(logit, action);
+        }
+    }
+
+    /// The ancestor products of eq. 24 are computed once per call; per step the node outputs
+    /// are built bottom-up (eq. 23, 62 multiply-adds), Psi^0 is the root, and the compatible
+    /// feature of parameter j is (a - p) cos(Lambda - 1.5) psi_j.
+    fn compatible_features_batch(
+        &self,
+        theta: &[f64],
+        encodings: &[f64],
+        actions: &[usize],
+        block: Range<usize>,
+        features: &mut [f64],
+        log_probabilities: &mut [f64],
+    ) {
+        let mut ancestors = [0.0; PARAMETERS];
+        self.tree.ancestor_products(theta, &mut ancestors);
+        let e = 1 + LEAVES;
+        let m = block.len();
+        let mut nodes = [0.0; NODES];
+        for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
+            let encoding = &encodings[t * e..(t + 1) * e];
+            self.tree.node_outputs(theta, &encoding[1..], &mut nodes);
+            let cos_phase = encoding[0];
+            let logit = cos_phase * nodes[0] - LOGIT_BIAS;
+            let scale = bernoulli_score(logit, action) * cos_phase;
+            let row = &mut features[t * m..(t + 1) * m];
+            for (slot, j) in row.iter_mut().zip(block.clone()) {
+                *slot = scale * ancestors[j] * nodes[j + 1];
+            }
+            *out = bernoulli_log_probability(logit, action);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::FlatCpgPolicy;
+    use crate::cpg::tests::check_compatible_features;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_observation(rng: &mut ChaCha8Rng) -> CpgObservation {
+        CpgObservation {
+            lambda: rng.random_range(0.0..std::f64::consts::TAU),
+            d: rng.random_range(0.0..1.2),
+            nu: rng.random_range(0.0..std::f64::consts::TAU),
+        }
+    }
+
+    #[test]
+    fn compatible_features_are_finite_differences_of_log_pi() {
+        let policy = HierarchicalCpgPolicy::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        for _ in 0..6 {
+            // Parameters around +-1.5 keep |Psi^0| in the tens, where both actions have
+            // non-negligible probability and differences are well conditioned.
+            let theta: Vec<f64> = (0..62)
+                .map(|j| {
+                    let scale = if j < 2 { 20.0 } else { 1.5 };
+                    rng.random_range(-scale..scale)
+                })
+                .collect();
+            let observation = random_observation(&mut rng);
+            check_compatible_features(&policy, &theta, &observation, 1e-6, 1e-5);
+        }
+    }
+
+    #[test]
+    fn layer_blocks_match_the_full_gradient_and_the_per_step_path() {
+        let policy = HierarchicalCpgPolicy::new();
+        let tree = policy.tree();
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let theta: Vec<f64> = (0..62).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let t_len = 7;
+        let mut encodings = vec![0.0; t_len * 33];
+        let mut actions = vec![0; t_len];
+        for t in 0..t_len {
+            let observation = random_observation(&mut rng);
+            policy.encode(&observation, &mut encodings[t * 33..(t + 1) * 33]);
+            actions[t] = t % 2;
+        }
+        let mut full = vec![0.0; t_len * 62];
+        let mut log_p = vec![0.0; t_len];
+        policy.compatible_features_batch(
+            &theta,
+            &encodings,
+            &actions,
+            0..62,
+            &mut full,
+            &mut log_p,
+        );
+        let mut log_p2 = vec![0.0; t_len];
+        policy.log_probabilities(&theta, &encodings, &actions, &mut log_p2);
+        for n in 1..=5 {
+            let block = tree.layer_range(n);
+            let m = block.len();
+            let mut layer = vec![0.0; t_len * m];
+            let mut lp = vec![0.0; t_len];
+            policy.compatible_features_batch(
+                &theta,
+                &encodings,
+                &actions,
+                block.clone(),
+                &mut layer,
+                &mut lp,
+            );
+            for t in 0..t_len {
+                assert!((lp[t] - log_p[t]).abs() < 1e-12 && (lp[t] - log_p2[t]).abs() < 1e-10);
+                for (i, j) in block.clone().enumerate() {
+                    assert_eq!(layer[t * m + i], full[t * 62 + j]);
+                }
+                // The section 4.3 formula: (a - p) psi^n_i cos(Lambda - 1.5).
+                let encoding = &encodings[t * 33..(t + 1) * 33];
+                let mut basis = vec![0.0; m];
+                tree.layer_basis(&theta, &encoding[1..], n, &mut basis);
+                let p = log_p[t].exp();
+                let p_impulse = if actions[t] == IMPULSE { p } else { 1.0 - p };
+                let a = actions[t] as f64;
+                for i in 0..m {
+                    let expected = (a - p_impulse) * basis[i] * encoding[0];
+                    assert!((layer[t * m + i] - expected).abs() < 1e-9 * (1.0 + expected.abs()));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_tree_with_effective_coefficients_is_the_flat_32_policy() {
+        // Eq. 31 vs eq. 33: the hierarchical policy at theta and the flat one at Theta(theta)
+        // assign the same probabilities.
+        let hierarchical = HierarchicalCpgPolicy::new();
+        let flat = FlatCpgPolicy::thirty_two();
+        let mut rng = ChaCha8Rng::seed_from_u64(15);
+        let theta: Vec<f64> = (0..62).map(|_| rng.random_range(-3.0..3.0)).collect();
+        let mut coefficients = vec![0.0; 32];
+        hierarchical
+            .tree()
+            .effective_coefficients(&theta, &mut coefficients);
+        for _ in 0..20 {
+            let observation = random_observation(&mut rng);
+            let mut e = vec![0.0; 33];
+            hierarchical.encode(&observation, &mut e);
+            for action in 0..2 {
+                let a = hierarchical.log_probability(&theta, &e, action);
+                let b = flat.log_probability(&coefficients, &e, action);
+                assert!((a - b).abs() < 1e-10);
+            }
+            assert!(
+                (hierarchical.psi0(&theta, &observation) - flat.psi0(&coefficients, &observation))
+                    .abs()
+                    < 1e-10
+            );
+        }
+    }
+}
