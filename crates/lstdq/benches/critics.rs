@@ -86,24 +86,25 @@ fn build_and_solve(c: &mut Criterion) {
     group.finish();
 }
 
+/// One iteration applies B <- B + x y' and then B <- B - x y': two updates that return B to
+/// where it was, so that the inverse neither grows nor decays into subnormal numbers over
+/// millions of iterations. The time per update is half the time per iteration.
 fn sherman_morrison(c: &mut Criterion) {
-    let mut group = c.benchmark_group("sherman_morrison_update");
+    let mut group = c.benchmark_group("sherman_morrison_update_pair");
     for q in [8usize, 64] {
         let mut rng = ChaCha8Rng::seed_from_u64(q as u64);
-        let xs: Vec<Vec<f64>> = (0..64)
-            .map(|_| (0..q).map(|_| rng.random_range(-0.1..0.1)).collect())
-            .collect();
-        let ys: Vec<Vec<f64>> = (0..64)
-            .map(|_| (0..q).map(|_| rng.random_range(-0.1..0.1)).collect())
-            .collect();
+        let x: Vec<f64> = (0..q).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let y: Vec<f64> = (0..q).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let minus_y: Vec<f64> = y.iter().map(|v| -v).collect();
         let mut inv = RecursiveInverse::new(q, 1.0).unwrap();
-        let mut i = 0usize;
+        group.throughput(Throughput::Elements(2));
         group.bench_with_input(BenchmarkId::from_parameter(q), &q, |b, _| {
             b.iter(|| {
-                i = (i + 1) % 64;
-                inv.rank_one_update(&xs[i], &ys[i]).unwrap();
+                inv.rank_one_update(&x, &y).unwrap();
+                inv.rank_one_update(&x, &minus_y).unwrap();
             })
         });
+        black_box(inv.inverse()[0]);
     }
     group.finish();
 }
