@@ -58,19 +58,23 @@ pub(crate) fn check_trace_bound<S: SampleSource>(
     let mut c = 0.0;
     let mut bound = 0.0;
     let mut total = 0.0;
+    let mut phi_norm = source.current_norm(0);
     for t in 0..source.len() {
         let rho = source.rho(t);
         c = next_trace_weight(params.restart(), t, c, rho, source.start_weight(t));
-        let phi_norm = source.current_norm(t);
         bound = gl * rho * bound + c * phi_norm;
-        // |d_t| <= |phi_t| + gamma rho_{t+1} |phi_{t+1}|; rho_{t+1} <= max over the trajectory is
-        // not needed: a loose bound from the current norm and the next one suffices.
+        // |d_t| <= |phi_t| + gamma rho_{t+1} |phi_{t+1}| <= |phi_t| + rho_{t+1} |phi_{t+1}|.
         let next_norm = if t + 1 < source.len() {
-            source.rho(t + 1) * source.current_norm(t + 1)
+            source.current_norm(t + 1)
         } else {
             0.0
         };
-        total += bound * (phi_norm + next_norm + 1.0) * (1.0 + source.reward(t).abs());
+        let next_rho = if t + 1 < source.len() {
+            source.rho(t + 1)
+        } else {
+            0.0
+        };
+        total += bound * (phi_norm + next_rho * next_norm + 1.0) * (1.0 + source.reward(t).abs());
         if !(c.is_finite() && bound.is_finite() && total.is_finite()) {
             return Err(LstdError::TraceOverflow {
                 trajectory,
@@ -78,6 +82,7 @@ pub(crate) fn check_trace_bound<S: SampleSource>(
                 bound,
             });
         }
+        phi_norm = next_norm;
     }
     Ok(())
 }
