@@ -2,15 +2,19 @@
 //! controller in the crank course.
 //!
 //! `cargo run --release -p bench-tasks --example calibrate -- [steps] [seeds] [which]`
-use bench_tasks::calibration::{
-    rollout, Controller, NeverTurn, PaperPolicy, RolloutSummary, WallAvoider, THETA_AFTER,
-    THETA_BEFORE,
-};
 use bench_tasks::CrankConfig;
+use bench_tasks::calibration::{
+    Controller, NeverTurn, PaperPolicy, RolloutSummary, THETA_AFTER, THETA_BEFORE, WallAvoider,
+    rollout,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let steps: usize = args.first().map(|s| s.parse()).transpose()?.unwrap_or(20_000);
+    let steps: usize = args
+        .first()
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(20_000);
     let seeds: u64 = args.get(1).map(|s| s.parse()).transpose()?.unwrap_or(10);
     let which = args.get(2).cloned().unwrap_or_else(|| "all".into());
     let mut config = CrankConfig::default();
@@ -30,7 +34,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             _ => return Err(format!("unknown key {k}").into()),
         }
     }
-    let run = |name: &str, c: &mut dyn FnMut(u64) -> Result<RolloutSummary, bench_tasks::TaskError>| -> Result<(), Box<dyn std::error::Error>> {
+    let run = |name: &str,
+               c: &mut dyn FnMut(u64) -> Result<RolloutSummary, bench_tasks::TaskError>|
+     -> Result<(), Box<dyn std::error::Error>> {
         if which != "all" && which != name {
             return Ok(());
         }
@@ -42,18 +48,42 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             println!(
                 "{name:>8} seed {seed}: steps {:>6} first pass {:>6?} passes {} first contact {:>6?} contact steps {:>5} impulses {:>4} max progress {:.2}",
-                s.steps, s.first_pass_step, s.passes, s.first_contact_step, s.contact_steps, s.impulses, s.max_progress
+                s.steps,
+                s.first_pass_step,
+                s.passes,
+                s.first_contact_step,
+                s.contact_steps,
+                s.impulses,
+                s.max_progress
             );
         }
         println!("{name:>8}: passed {passed}/{seeds}");
         Ok(())
     };
-    fn go<C: Controller>(config: &CrankConfig, seed: u64, mut c: C, steps: usize) -> Result<RolloutSummary, bench_tasks::TaskError> {
+    fn go<C: Controller>(
+        config: &CrankConfig,
+        seed: u64,
+        mut c: C,
+        steps: usize,
+    ) -> Result<RolloutSummary, bench_tasks::TaskError> {
         rollout(config, seed, &mut c, steps, false)
     }
-    run("after", &mut |s| go(&config, s, PaperPolicy { theta: THETA_AFTER }, steps))?;
-    run("before", &mut |s| go(&config, s, PaperPolicy { theta: THETA_BEFORE }, steps))?;
-    run("avoider", &mut |s| go(&config, s, WallAvoider::default(), steps))?;
+    run("after", &mut |s| {
+        go(&config, s, PaperPolicy { theta: THETA_AFTER }, steps)
+    })?;
+    run("before", &mut |s| {
+        go(
+            &config,
+            s,
+            PaperPolicy {
+                theta: THETA_BEFORE,
+            },
+            steps,
+        )
+    })?;
+    run("avoider", &mut |s| {
+        go(&config, s, WallAvoider::default(), steps)
+    })?;
     run("never", &mut |s| go(&config, s, NeverTurn, steps))?;
     Ok(())
 }

@@ -41,8 +41,22 @@ impl Default for CrankCourse {
 impl CrankCourse {
     /// The course of figure 3.
     pub fn new() -> Self {
-        let left = [(-1.0, BACK_WALL_Y), (-1.0, 2.0), (1.0, 4.0), (4.0, 4.0), (5.0, 5.0), (5.0, 8.0)];
-        let right = [(1.0, BACK_WALL_Y), (1.0, 1.0), (2.0, 2.0), (5.0, 2.0), (7.0, 4.0), (7.0, 8.0)];
+        let left = [
+            (-1.0, BACK_WALL_Y),
+            (-1.0, 2.0),
+            (1.0, 4.0),
+            (4.0, 4.0),
+            (5.0, 5.0),
+            (5.0, 8.0),
+        ];
+        let right = [
+            (1.0, BACK_WALL_Y),
+            (1.0, 1.0),
+            (2.0, 2.0),
+            (5.0, 2.0),
+            (7.0, 4.0),
+            (7.0, 8.0),
+        ];
         let mut walls = Vec::new();
         for chain in [&left, &right] {
             for w in chain.windows(2) {
@@ -158,7 +172,12 @@ mod tests {
         let c = CrankCourse::new();
         assert_eq!(c.walls().len(), 11);
         // Both chains end on the exit line, at x = 5 and x = 7.
-        let tops: Vec<_> = c.walls().iter().filter(|w| w.b.y == EXIT_Y).map(|w| w.b.x).collect();
+        let tops: Vec<_> = c
+            .walls()
+            .iter()
+            .filter(|w| w.b.y == EXIT_Y)
+            .map(|w| w.b.x)
+            .collect();
         assert_eq!(tops, vec![5.0, 7.0]);
     }
 }

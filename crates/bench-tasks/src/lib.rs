@@ -30,7 +30,7 @@ mod error;
 mod start;
 mod task;
 
-pub use course::{CrankCourse, BACK_WALL_Y, ENTRY_Y, EXIT_X, EXIT_Y};
+pub use course::{BACK_WALL_Y, CrankCourse, ENTRY_Y, EXIT_X, EXIT_Y};
 pub use cpg_snake::{Observation, Point, Segment, SnakeParams, StartPose};
 pub use error::TaskError;
 pub use start::StartDistribution;

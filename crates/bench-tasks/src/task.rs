@@ -251,7 +251,7 @@ impl CrankTask {
             Phase::Over => {
                 return Err(TaskError::EpisodeOver {
                     episode_step: self.state.episode_step,
-                })
+                });
             }
             Phase::Running => {}
         }

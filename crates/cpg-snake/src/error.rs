@@ -53,7 +53,9 @@ pub enum SnakeError {
         what: &'static str,
     },
     /// A snapshot from a differently configured simulator was handed to `restore`.
-    #[error("snapshot does not belong to this simulator (it has {links} links, this one {expected})")]
+    #[error(
+        "snapshot does not belong to this simulator (it has {links} links, this one {expected})"
+    )]
     ForeignSnapshot {
         /// Links in the snapshot.
         links: usize,

@@ -31,10 +31,10 @@ mod geometry;
 mod params;
 mod snake;
 
-pub use cpg::{joint_target, wrap_angle, Cpg};
+pub use cpg::{Cpg, joint_target, wrap_angle};
 pub use error::SnakeError;
 pub use geometry::{Point, Segment};
 pub use params::SnakeParams;
 pub use snake::{
-    sensor_reading, LinkPose, Observation, SensorReading, Snake, Snapshot, StartPose, StepReport,
+    LinkPose, Observation, SensorReading, Snake, Snapshot, StartPose, StepReport, sensor_reading,
 };

@@ -1,7 +1,7 @@
 //! The simulator: ten links on rapier2d, passive wheels, joint servos driven by the CPG,
 //! the wall sensor and the wall-contact test.
 
-use crate::cpg::{joint_target, wrap_angle, Cpg};
+use crate::cpg::{Cpg, joint_target, wrap_angle};
 use crate::geometry::{Point, Segment};
 use crate::{SnakeError, SnakeParams};
 use rapier2d::prelude::*;
@@ -139,7 +139,11 @@ impl Snake {
     ///
     /// Errors: [`SnakeError::InvalidParameter`], [`SnakeError::InvalidWall`],
     /// [`SnakeError::NoWalls`], [`SnakeError::InvalidPose`].
-    pub fn new(params: SnakeParams, walls: &[Segment], pose: StartPose) -> Result<Self, SnakeError> {
+    pub fn new(
+        params: SnakeParams,
+        walls: &[Segment],
+        pose: StartPose,
+    ) -> Result<Self, SnakeError> {
         params.validate()?;
         if walls.is_empty() {
             return Err(SnakeError::NoWalls);
@@ -166,7 +170,7 @@ impl Snake {
         integration.min_ccd_dt = integration.dt / 100.0;
         let fingerprint = fingerprint(&params, walls);
         let world = build_world(&params, walls, &pose_checked(pose)?);
-        Ok(Self {
+        let mut snake = Self {
             cpg: Cpg::new(pose.lambda),
             params,
             walls: walls.to_vec(),
@@ -176,7 +180,9 @@ impl Snake {
             step: 0,
             contact: false,
             fingerprint,
-        })
+        };
+        snake.contact = snake.compute_contact();
+        Ok(snake)
     }
 
     /// Puts the robot at `pose`, at rest, and resets the step counter to 0.
@@ -221,7 +227,14 @@ impl Snake {
         let lat_dv = (p.lateral_friction * p.gravity * p.physics_dt()) as Real;
         let roll_dv = (p.rolling_friction * p.gravity * p.physics_dt()) as Real;
         for _ in 0..p.substeps {
-            apply_servos(&mut self.world, &targets[..n_joints], kp, kd, max_torque, dt);
+            apply_servos(
+                &mut self.world,
+                &targets[..n_joints],
+                kp,
+                kd,
+                max_torque,
+                dt,
+            );
             apply_wheels(&mut self.world, lat_dv, roll_dv);
             let w = &mut self.world;
             self.pipeline.step(
@@ -410,7 +423,12 @@ impl Snake {
             let t = rb.translation();
             let v = rb.linvel();
             let w = rb.angvel();
-            if !(t.x.is_finite() && t.y.is_finite() && v.x.is_finite() && v.y.is_finite() && w.is_finite()) {
+            if !(t.x.is_finite()
+                && t.y.is_finite()
+                && v.x.is_finite()
+                && v.y.is_finite()
+                && w.is_finite())
+            {
                 return Err(SnakeError::BlowUp {
                     step: self.step,
                     what: "non-finite link position or velocity",
@@ -452,7 +470,12 @@ impl Snake {
 
 /// The sensor reading for a body at `com` with unit `axis` and sensor point `sensor_point`.
 /// Exposed for tests against hand-computed geometry.
-pub fn sensor_reading(walls: &[Segment], com: Point, axis: Point, sensor_point: Point) -> SensorReading {
+pub fn sensor_reading(
+    walls: &[Segment],
+    com: Point,
+    axis: Point,
+    sensor_point: Point,
+) -> SensorReading {
     let mut best = (f64::INFINITY, 0usize, sensor_point);
     for (i, w) in walls.iter().enumerate() {
         let q = w.closest_point(sensor_point);
@@ -504,7 +527,13 @@ pub(crate) fn posture(params: &SnakeParams, pose: &StartPose) -> Vec<LinkPose> {
     let n_joints = params.links - 1;
     let mut angles = vec![0.0_f64; params.links];
     for j in 0..n_joints {
-        let phi = joint_target(pose.lambda, n_joints - j, params.xi1, params.xi2, params.xi3);
+        let phi = joint_target(
+            pose.lambda,
+            n_joints - j,
+            params.xi1,
+            params.xi2,
+            params.xi3,
+        );
         // phi is the angle of link j relative to link j + 1.
         angles[j + 1] = angles[j] - phi;
     }
@@ -540,7 +569,11 @@ fn build_world(params: &SnakeParams, walls: &[Segment], pose: &StartPose) -> Wor
         )
         .friction(params.wall_friction as Real)
         .restitution(0.0)
-        .collision_groups(InteractionGroups::new(WALL_GROUP, ROBOT_GROUP, InteractionTestMode::And));
+        .collision_groups(InteractionGroups::new(
+            WALL_GROUP,
+            ROBOT_GROUP,
+            InteractionTestMode::And,
+        ));
         colliders.insert_with_parent(c, wall_body, &mut bodies);
     }
     let hl = (0.5 * params.link_length) as Real;
@@ -558,7 +591,11 @@ fn build_world(params: &SnakeParams, walls: &[Segment], pose: &StartPose) -> Wor
             .density(density)
             .friction(params.wall_friction as Real)
             .restitution(0.0)
-            .collision_groups(InteractionGroups::new(ROBOT_GROUP, WALL_GROUP, InteractionTestMode::And));
+            .collision_groups(InteractionGroups::new(
+                ROBOT_GROUP,
+                WALL_GROUP,
+                InteractionTestMode::And,
+            ));
         colliders.insert_with_parent(c, h, &mut bodies);
         links.push(h);
     }
@@ -596,7 +633,14 @@ fn relative_angle(a: &RigidBody, b: &RigidBody) -> Real {
 /// and opposite torque impulses on the two links of joint j. `phi_j` is the angle of the link
 /// ahead (j) relative to the link behind (j + 1), anticlockwise positive: the joints are
 /// counted from the tail, and each measures its forward link against its rear one.
-fn apply_servos(world: &mut World, targets: &[f32], kp: Real, kd: Real, max_torque: Real, dt: Real) {
+fn apply_servos(
+    world: &mut World,
+    targets: &[f32],
+    kp: Real,
+    kd: Real,
+    max_torque: Real,
+    dt: Real,
+) {
     for (j, &target) in targets.iter().enumerate() {
         let (ha, hb) = (world.links[j], world.links[j + 1]);
         let (phi, rate) = {
@@ -643,9 +687,24 @@ fn fingerprint(params: &SnakeParams, walls: &[Segment]) -> u64 {
     eat(p.substeps as u64);
     eat(p.solver_iterations as u64);
     for x in [
-        p.link_length, p.link_width, p.link_mass, p.control_dt, p.gravity, p.lateral_friction,
-        p.rolling_friction, p.wall_friction, p.servo_stiffness, p.servo_damping, p.max_torque,
-        p.xi1, p.xi2, p.xi3, p.omega0, p.delta_omega, p.contact_margin, p.max_speed,
+        p.link_length,
+        p.link_width,
+        p.link_mass,
+        p.control_dt,
+        p.gravity,
+        p.lateral_friction,
+        p.rolling_friction,
+        p.wall_friction,
+        p.servo_stiffness,
+        p.servo_damping,
+        p.max_torque,
+        p.xi1,
+        p.xi2,
+        p.xi3,
+        p.omega0,
+        p.delta_omega,
+        p.contact_margin,
+        p.max_speed,
     ] {
         eat(x.to_bits());
     }
