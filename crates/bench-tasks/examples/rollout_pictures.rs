@@ -1,0 +1,288 @@
+//! Draws the calibration pictures of `docs/simulator.md`: the crank course with the head path
+//! and body outlines under theta_before and theta_after (like the paper's figure 3), and the
+//! time series of a, cos Lambda, nu and d (like figure 4), as SVG and PNG.
+//!
+//! `cargo run --release -p bench-tasks --example rollout_pictures -- --out docs/figures/simulator [--seed N] [--steps N]`
+//!
+//! Text needs a TrueType font: DejaVu Sans from /usr/share/fonts/truetype/dejavu/, or the
+//! file named by the environment variable `OFFNAC_FONT`.
+
+use bench_tasks::calibration::{PaperPolicy, RolloutSummary, THETA_AFTER, THETA_BEFORE, rollout};
+use bench_tasks::{CrankConfig, CrankCourse, Point, SnakeParams};
+use cpg_snake::LinkPose;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::error::Error;
+use std::f64::consts::{PI, TAU};
+use std::path::PathBuf;
+
+type Res<T> = Result<T, Box<dyn Error>>;
+
+fn main() -> Res<()> {
+    let mut out = PathBuf::from("docs/figures/simulator");
+    let mut seed = 0u64;
+    let mut steps = 16_000usize;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--out" => out = PathBuf::from(args.next().ok_or("--out needs a directory")?),
+            "--seed" => seed = args.next().ok_or("--seed needs a number")?.parse()?,
+            "--steps" => steps = args.next().ok_or("--steps needs a number")?.parse()?,
+            other => return Err(format!("unknown argument {other}").into()),
+        }
+    }
+    register_font()?;
+    std::fs::create_dir_all(&out)?;
+    let config = CrankConfig::default();
+    let mut runs = Vec::new();
+    for (name, theta) in [("before", THETA_BEFORE), ("after", THETA_AFTER)] {
+        let mut r = rollout(&config, seed, &mut PaperPolicy { theta }, steps, true)?;
+        // Keep the first traversal only: up to the first pass or the crash.
+        if let Some(t) = r.first_pass_step {
+            // The row of the passing step already shows the robot back at its start state.
+            r.trace.truncate(t - 1);
+            r.bodies.retain(|(s, _)| *s < t);
+        }
+        println!(
+            "{name}: {} steps, first pass {:?}, first contact {:?}, impulses {}",
+            r.trace.len(),
+            r.first_pass_step,
+            r.first_contact_step,
+            r.trace.iter().filter(|row| row.action == 1).count()
+        );
+        runs.push((name, r));
+    }
+    let course = CrankCourse::new();
+    let params = config.snake.clone();
+    let file = |stem: &str, ext: &str| out.join(format!("{stem}.{ext}"));
+    {
+        let (svg, png) = (
+            file("course_before_after", "svg"),
+            file("course_before_after", "png"),
+        );
+        let root = SVGBackend::new(&svg, (1200, 600)).into_drawing_area();
+        draw_courses(&root, &course, &params, &runs)?;
+        root.present()?;
+        let root = BitMapBackend::new(&png, (1200, 600)).into_drawing_area();
+        draw_courses(&root, &course, &params, &runs)?;
+        root.present()?;
+    }
+    for (name, r) in &runs {
+        let stem = format!("timeseries_{name}");
+        let (svg, png) = (file(&stem, "svg"), file(&stem, "png"));
+        let root = SVGBackend::new(&svg, (1000, 800)).into_drawing_area();
+        draw_series(&root, name, r)?;
+        root.present()?;
+        let root = BitMapBackend::new(&png, (1000, 800)).into_drawing_area();
+        draw_series(&root, name, r)?;
+        root.present()?;
+    }
+    println!("pictures written to {}", out.display());
+    Ok(())
+}
+
+fn register_font() -> Res<()> {
+    let path = std::env::var_os("OFFNAC_FONT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"));
+    let bytes = std::fs::read(&path).map_err(|e| {
+        format!(
+            "cannot read the font {} ({e}); install fonts-dejavu-core or set OFFNAC_FONT to a .ttf file",
+            path.display()
+        )
+    })?;
+    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+        .map_err(|_| format!("{} is not a usable TrueType font", path.display()))?;
+    Ok(())
+}
+
+fn link_outline(l: &LinkPose, p: &SnakeParams) -> Vec<(f64, f64)> {
+    let a = Point::from_angle(l.angle);
+    let n = Point::new(-a.y, a.x);
+    let (hl, hw) = (p.link_length / 2.0, p.link_width / 2.0);
+    [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
+        .iter()
+        .map(|&(s, t)| {
+            let q = l.centre + a * (s * hl) + n * (t * hw);
+            (q.x, q.y)
+        })
+        .collect()
+}
+
+fn draw_courses<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    course: &CrankCourse,
+    params: &SnakeParams,
+    runs: &[(&str, RolloutSummary)],
+) -> Res<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((1, runs.len()));
+    for (area, (name, r)) in panels.iter().zip(runs) {
+        let caption = match r.first_pass_step {
+            Some(t) => format!("theta_{name}: passed after {t} steps"),
+            None => format!(
+                "theta_{name}: wall contact after {} steps",
+                r.first_contact_step.map_or("no".into(), |t| t.to_string())
+            ),
+        };
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(40)
+            .build_cartesian_2d(-2.0..8.0, -3.2..8.0)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("Position x (m)")
+            .y_desc("Position y (m)")
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        for w in course.walls() {
+            chart.draw_series(LineSeries::new(
+                [(w.a.x, w.a.y), (w.b.x, w.b.y)],
+                BLACK.stroke_width(2),
+            ))?;
+        }
+        let centre: Vec<_> = course.centre_line().iter().map(|p| (p.x, p.y)).collect();
+        chart.draw_series(LineSeries::new(
+            centre,
+            RGBColor(170, 170, 170).stroke_width(1),
+        ))?;
+        let path: Vec<_> = r.trace.iter().map(|row| (row.head.x, row.head.y)).collect();
+        chart.draw_series(LineSeries::new(path, BLACK.stroke_width(2)))?;
+        for (_, body) in r.bodies.iter().step_by(2).chain(r.bodies.last()) {
+            for l in body {
+                let outline = link_outline(l, params);
+                chart.draw_series(std::iter::once(Polygon::new(
+                    outline.clone(),
+                    RGBColor(120, 170, 230).filled(),
+                )))?;
+                let mut closed = outline;
+                closed.push(closed[0]);
+                chart.draw_series(LineSeries::new(
+                    closed,
+                    RGBColor(20, 60, 140).stroke_width(1),
+                ))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn draw_series<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    name: &str,
+    r: &RolloutSummary,
+) -> Res<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let n = r.trace.len().max(1) as f64;
+    let (title, rest) = root.split_vertically(30);
+    title.titled(
+        &format!("Control under theta_{name} (eq. 28-30)"),
+        ("sans-serif", 20),
+    )?;
+    let panels = rest.split_evenly((4, 1));
+    // Panel 1: the action, with the length of each burst of impulses.
+    {
+        let mut c = ChartBuilder::on(&panels[0])
+            .margin(8)
+            .y_label_area_size(60)
+            .x_label_area_size(20)
+            .build_cartesian_2d(0.0..n, -0.1..1.3)?;
+        c.configure_mesh()
+            .disable_mesh()
+            .y_desc("Action a")
+            .label_style(("sans-serif", 12))
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .draw()?;
+        let mut t = 0;
+        while t < r.trace.len() {
+            if r.trace[t].action == 1 {
+                let start = t;
+                let mut count = 0;
+                // A burst: impulses with gaps of at most 5 steps.
+                let mut last = t;
+                while t < r.trace.len() && t <= last + 5 {
+                    if r.trace[t].action == 1 {
+                        count += 1;
+                        last = t;
+                    }
+                    t += 1;
+                }
+                let (x0, x1) = (start as f64, (last + 1) as f64 + n / 800.0);
+                c.draw_series(std::iter::once(Rectangle::new(
+                    [(x0, 0.0), (x1, 1.0)],
+                    BLACK.filled(),
+                )))?;
+                c.draw_series(std::iter::once(Text::new(
+                    count.to_string(),
+                    (x0, 1.22),
+                    ("sans-serif", 12).into_font(),
+                )))?;
+            } else {
+                t += 1;
+            }
+        }
+    }
+    let series: [(
+        &str,
+        Box<dyn Fn(&bench_tasks::calibration::TraceRow) -> f64>,
+        (f64, f64),
+    ); 3] = [
+        (
+            "cos(Lambda)",
+            Box::new(|row| row.observation.lambda.cos()),
+            (-1.1, 1.1),
+        ),
+        (
+            "Angle nu (rad)",
+            // As in figure 4: nu in [pi, 2 pi) is shown as nu - 2 pi in [-pi, 0).
+            Box::new(|row| {
+                if row.observation.nu >= PI {
+                    row.observation.nu - TAU
+                } else {
+                    row.observation.nu
+                }
+            }),
+            (-PI - 0.2, PI + 0.2),
+        ),
+        (
+            "Distance d (m)",
+            Box::new(|row| row.observation.d),
+            (0.0, 2.0),
+        ),
+    ];
+    for (k, (label, f, (lo, hi))) in series.iter().enumerate() {
+        let area = &panels[k + 1];
+        let mut c = ChartBuilder::on(area)
+            .margin(8)
+            .y_label_area_size(60)
+            .x_label_area_size(if k == 2 { 35 } else { 20 })
+            .build_cartesian_2d(0.0..n, *lo..*hi)?;
+        let mut mesh = c.configure_mesh();
+        mesh.disable_mesh()
+            .y_desc(*label)
+            .label_style(("sans-serif", 12))
+            .x_label_formatter(&|x| format!("{x:.0}"));
+        if k == 2 {
+            mesh.x_desc("Time steps");
+        }
+        mesh.draw()?;
+        c.draw_series(LineSeries::new(
+            r.trace
+                .iter()
+                .enumerate()
+                .map(|(t, row)| (t as f64, f(row))),
+            BLACK.stroke_width(1),
+        ))?;
+    }
+    Ok(())
+}
