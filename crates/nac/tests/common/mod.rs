@@ -209,7 +209,8 @@ impl Environment for FiniteMdp {
 /// A chain walk: positions 0..length-1, start at 0, goal length-1 (terminal). Action 1 moves
 /// right, action 0 left (position 0 is a wall); with probability `slip` the move is reversed.
 /// Reward -1 per step; reaching the goal is a success event, bumping into the left wall a
-/// collision event. Observation [1, position / (length - 1)].
+/// collision event. Observation: the one-hot vector of the position over the length - 1
+/// non-terminal positions (a tabular softmax policy and a tabular value basis).
 #[derive(Debug, Clone)]
 pub struct Chain {
     pub length: usize,
@@ -227,7 +228,11 @@ impl Chain {
     }
 
     fn observe(&self, position: usize) -> Vec<f64> {
-        vec![1.0, position as f64 / (self.length - 1) as f64]
+        let mut x = vec![0.0; self.length - 1];
+        if position + 1 < self.length {
+            x[position] = 1.0;
+        }
+        x
     }
 }
 
