@@ -29,9 +29,15 @@ impl Point {
         self.x * other.y - self.y * other.x
     }
 
-    /// Euclidean length.
+    /// Euclidean length. (A plain square root: `f64::hypot` guards against overflow that
+    /// cannot happen at the course's scale and costs several times more.)
     pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
+        self.norm_squared().sqrt()
+    }
+
+    /// Squared Euclidean length.
+    pub fn norm_squared(self) -> f64 {
+        self.x * self.x + self.y * self.y
     }
 
     /// Whether both coordinates are finite.

@@ -215,10 +215,17 @@ impl Snake {
         let n_joints = p.links - 1;
         let lambda = self.cpg.lambda();
         let mut targets = [0.0_f32; 64];
-        for (j, t) in targets.iter_mut().enumerate().take(n_joints) {
-            // Joint j sits between link j and link j + 1 (link 0 is the head); eq. 26 counts
-            // joints from the tail, i = n_joints - j, so that the wave runs head to tail.
-            *t = joint_target(lambda, n_joints - j, p.xi1, p.xi2, p.xi3) as f32;
+        // Joint j sits between link j and link j + 1 (link 0 is the head); eq. 26 counts
+        // joints from the tail, i = n_joints - j, so that the wave runs head to tail. The
+        // cosines xi1 cos(Lambda + i xi2 + xi3) come from one rotation per joint instead of one
+        // `cos` call each (the same numbers to within a few ulps; `joint_target` is the
+        // direct formula).
+        let (s0, c0) = (lambda + p.xi3 + p.xi2).sin_cos();
+        let (sw, cw) = p.xi2.sin_cos();
+        let (mut re, mut im) = (c0, s0);
+        for i in 1..=n_joints {
+            targets[n_joints - i] = (p.xi1 * re) as f32;
+            (re, im) = (re * cw - im * sw, re * sw + im * cw);
         }
         let dt = p.physics_dt() as Real;
         let kp = p.servo_stiffness as Real;
@@ -447,18 +454,36 @@ impl Snake {
     fn compute_contact(&self) -> bool {
         let hl = 0.5 * self.params.link_length + self.params.contact_margin;
         let hw = 0.5 * self.params.link_width + self.params.contact_margin;
-        let reach = hl.hypot(hw);
+        let reach2 = hl * hl + hw * hw;
+        let reach = reach2.sqrt();
+        // The bounding box of all link centres, grown by a link's reach: only walls that meet
+        // it can touch a link.
+        let (mut lo, mut hi) = (
+            Point::new(f64::INFINITY, f64::INFINITY),
+            Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
         for &h in &self.world.links {
-            let rb = &self.world.bodies[h];
-            let t = rb.translation();
-            let r = rb.rotation();
-            let c = Point::new(t.x as f64, t.y as f64);
-            let axis = Point::new(r.re as f64, r.im as f64);
-            for w in &self.walls {
+            let t = self.world.bodies[h].translation();
+            lo = Point::new(lo.x.min(t.x as f64), lo.y.min(t.y as f64));
+            hi = Point::new(hi.x.max(t.x as f64), hi.y.max(t.y as f64));
+        }
+        let box_centre = (lo + hi) * 0.5;
+        let half = (hi - lo) * 0.5;
+        let x_axis = Point::new(1.0, 0.0);
+        for w in &self.walls {
+            if !w.meets_rectangle(box_centre, x_axis, half.x + reach, half.y + reach) {
+                continue;
+            }
+            for &h in &self.world.links {
+                let rb = &self.world.bodies[h];
+                let t = rb.translation();
+                let r = rb.rotation();
+                let c = Point::new(t.x as f64, t.y as f64);
                 // Cheap rejection by the link's bounding circle first.
-                if (w.closest_point(c) - c).norm() > reach {
+                if (w.closest_point(c) - c).norm_squared() > reach2 {
                     continue;
                 }
+                let axis = Point::new(r.re as f64, r.im as f64);
                 if w.meets_rectangle(c, axis, hl, hw) {
                     return true;
                 }
@@ -479,12 +504,13 @@ pub fn sensor_reading(
     let mut best = (f64::INFINITY, 0usize, sensor_point);
     for (i, w) in walls.iter().enumerate() {
         let q = w.closest_point(sensor_point);
-        let d = (q - sensor_point).norm();
-        if d < best.0 {
-            best = (d, i, q);
+        let d2 = (q - sensor_point).norm_squared();
+        if d2 < best.0 {
+            best = (d2, i, q);
         }
     }
-    let (d, nearest_wall, q) = best;
+    let (d2, nearest_wall, q) = best;
+    let d = d2.sqrt();
     let v = q - sensor_point;
     let nu = if d > 0.0 {
         wrap_angle(axis.cross(v).atan2(axis.dot(v)))
@@ -620,13 +646,59 @@ fn build_world(params: &SnakeParams, walls: &[Segment], pose: &StartPose) -> Wor
     }
 }
 
-/// Angle of `b` relative to `a`, in (-pi, pi].
+/// Angle of `b` relative to `a`, in [-pi, pi].
 fn relative_angle(a: &RigidBody, b: &RigidBody) -> Real {
     let ra = a.rotation();
     let rb = b.rotation();
     let re = ra.re * rb.re + ra.im * rb.im;
     let im = ra.re * rb.im - ra.im * rb.re;
-    im.atan2(re)
+    atan2(im as f64, re as f64) as Real
+}
+
+/// `atan2(y, x)` to within 3e-8 rad: Abramowitz and Stegun 4.4.49 (a degree-17 odd
+/// polynomial on [-1, 1], error below 2e-8) after reduction to that range. It is exact enough
+/// for `f32` angles and several times cheaper than the C library's `atan2f`, which was the
+/// largest item of the simulator's own cost per step.
+pub(crate) fn atan2(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    const A: [f64; 8] = [
+        -0.333_331_452_8,
+        0.199_935_508_5,
+        -0.142_088_994_4,
+        0.106_562_639_3,
+        -0.075_289_640_0,
+        0.042_909_613_8,
+        -0.016_165_736_7,
+        0.002_866_225_7,
+    ];
+    if x == 0.0 && y == 0.0 {
+        return 0.0;
+    }
+    let atan_unit = |t: f64| {
+        let t2 = t * t;
+        let mut p = A[7];
+        for k in (0..7).rev() {
+            p = p * t2 + A[k];
+        }
+        t * (1.0 + p * t2)
+    };
+    if x.abs() >= y.abs() {
+        let a = atan_unit(y / x);
+        if x > 0.0 {
+            a
+        } else if y >= 0.0 {
+            a + PI
+        } else {
+            a - PI
+        }
+    } else {
+        let a = atan_unit(x / y);
+        if y > 0.0 {
+            FRAC_PI_2 - a
+        } else {
+            -FRAC_PI_2 - a
+        }
+    }
 }
 
 /// The joint servos: `tau_j = clamp(Kp (target_j - phi_j) - Kd dphi_j, +-max)`, applied as equal
@@ -714,4 +786,25 @@ fn fingerprint(params: &SnakeParams, walls: &[Segment]) -> u64 {
         }
     }
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::atan2;
+
+    #[test]
+    fn fast_atan2_matches_the_library_everywhere() {
+        let mut worst: f64 = 0.0;
+        for i in 0..3600 {
+            let angle = -std::f64::consts::PI + i as f64 * std::f64::consts::TAU / 3600.0 + 1e-4;
+            for r in [1e-6, 0.5, 1.0, 3.0] {
+                let (y, x) = (r * angle.sin(), r * angle.cos());
+                worst = worst.max((atan2(y, x) - y.atan2(x)).abs());
+            }
+        }
+        assert!(worst < 3e-8, "worst error {worst}");
+        assert_eq!(atan2(0.0, 0.0), 0.0);
+        assert!((atan2(0.0, -1.0) - std::f64::consts::PI).abs() < 1e-15);
+        assert!((atan2(1.0, 0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+    }
 }
