@@ -9,6 +9,9 @@ use lstdq::{AdvantageTrajectory, LstdParams, RestartConvention, SolveOptions, St
 
 use crate::{NacError, NaturalGradient, Policy, Trajectory};
 
+/// Per-decision weights below this are counted as zero in the effective sample size.
+const TINY_WEIGHT: f64 = 1e-150;
+
 /// Reusable buffers and one statistics builder per critic dimension, so that steady-state
 /// iterations allocate nothing but the returned estimate.
 #[derive(Debug, Clone)]
@@ -77,55 +80,78 @@ impl Workspace {
         let (mut c_sum, mut c_sq) = (0.0, 0.0);
         self.log_weights.clear();
         let result = (|| {
-            for trajectory in trajectories {
-                let clock = Instant::now();
+            // Lines 15-18 for every trajectory first, then the critic: the two phases are
+            // kept apart because the critic's wide-vector matrix products leave the CPU in a
+            // state in which the scalar code of the recomputation runs many times slower
+            // (measured: 20x on this machine) when the two are interleaved.
+            let clock = Instant::now();
+            let trajectories: Vec<&Trajectory> = trajectories.collect();
+            let total: usize = trajectories.iter().map(|t| t.len()).sum();
+            self.features.resize(total * m, 0.0);
+            self.log_pi.resize(total, 0.0);
+            self.rho.resize(total, 0.0);
+            let mut offset = 0;
+            for trajectory in &trajectories {
                 let t_len = trajectory.len();
-                self.features.resize(t_len * m, 0.0);
-                self.log_pi.resize(t_len, 0.0);
-                self.rho.resize(t_len, 0.0);
+                let features = &mut self.features[offset * m..(offset + t_len) * m];
+                let log_pi = &mut self.log_pi[offset..offset + t_len];
+                let rho_out = &mut self.rho[offset..offset + t_len];
                 // Lines 15-18: pi_theta(a_t | s_t) and grad log pi_theta at the current theta.
                 policy.compatible_features_batch(
                     theta,
                     trajectory.encodings(),
                     trajectory.actions(),
                     block.clone(),
-                    &mut self.features,
-                    &mut self.log_pi,
+                    features,
+                    log_pi,
                 );
                 // Line 16: rho_t = pi / b, from log-probabilities so that tiny probabilities
                 // neither underflow nor divide by zero.
                 let mut log_weight = 0.0;
                 let mut c = 0.0;
                 for t in 0..t_len {
-                    let log_rho = self.log_pi[t] - trajectory.behaviour_log_probabilities[t];
+                    let log_rho = log_pi[t] - trajectory.behaviour_log_probabilities[t];
                     log_weight += log_rho;
                     let rho = log_rho.exp();
-                    self.rho[t] = rho;
+                    rho_out[t] = rho;
                     let g = trajectory.start_weights[t];
                     c = match restart {
                         RestartConvention::Algorithm1Literal if t > 0 => rho * c + g,
                         _ => rho * (c + g),
                     };
+                    // A long product of ratios below one decays into subnormal numbers, whose
+                    // arithmetic is two orders of magnitude slower; such a weight is zero for
+                    // every practical purpose of the effective sample size.
+                    if c < TINY_WEIGHT {
+                        c = 0.0;
+                    }
                     c_sum += c;
                     c_sq += c * c;
                 }
                 self.log_weights.push(log_weight);
-                recompute_time += clock.elapsed();
+                offset += t_len;
+            }
+            recompute_time += clock.elapsed();
 
-                let clock = Instant::now();
+            // Lines 20-27: the statistics of every trajectory.
+            let clock = Instant::now();
+            let mut offset = 0;
+            for trajectory in &trajectories {
+                let t_len = trajectory.len();
                 let view = AdvantageTrajectory::new(
                     p,
                     trajectory.value_features(),
                     m,
-                    &self.features,
+                    &self.features[offset * m..(offset + t_len) * m],
                     trajectory.rewards(),
                     trajectory.end(),
                 )
-                .with_rho(&self.rho)
+                .with_rho(&self.rho[offset..offset + t_len])
                 .with_start_weights(trajectory.start_weights());
                 builder.add_advantage(&view).map_err(critic_error)?;
-                critic_time += clock.elapsed();
+                offset += t_len;
             }
+            critic_time += clock.elapsed();
             if self.log_weights.is_empty() {
                 return Err(NacError::NoTrajectories);
             }
