@@ -1,9 +1,63 @@
 //! Natural actor-critic learning: on-policy NAC and the off-policy NAC of the paper's
-//! Algorithm 2, with behaviour policies drawn around the target policy (eq. 21) and a
-//! trajectory store.
+//! Algorithm 2, with behaviour policies drawn around the target policy (eq. 21), a trajectory
+//! store, quasi-active start weights (section 2.3) and pluggable blocks of trained parameters
+//! (the hierarchical off-NAC of section 3.2).
 //!
-//! This crate knows nothing about physics or about the snake robot; it talks to a task through
-//! small [`Environment`] and [`Policy`] traits.
+//! Start from:
+//! - the [`Environment`] trait (your task: start, resume, step; a [`StepInfo`] per step
+//!   reports collision and success events) and the [`Policy`] trait (a parametric family
+//!   pi_theta(a | s) over discrete actions with its compatible features and value basis);
+//! - [`OffNacConfig`] (validated into [`ValidOffNacConfig`]) and the learner [`OffNac`],
+//!   driven one [`OffNac::run_episode`] at a time, each returning an [`EpisodeRecord`];
+//! - [`OnNac`] with [`OnNacConfig`], the on-policy baseline.
+//!
+//! The critic is `lstdq`'s off-policy LSTD-Q(lambda) (section 2.4); its coefficients on the
+//! compatible features are the natural gradient eta (Algorithm 2, line 30).
+//!
+//! ```
+//! use nac::{Environment, LinearSoftmax, OffNac, OffNacConfig, Step, StepInfo, StepSize};
+//! use rand::{Rng, SeedableRng};
+//!
+//! /// A two-armed bandit as a one-step episodic task: arm 1 pays 1, arm 0 pays 0.
+//! struct Bandit;
+//! impl Environment for Bandit {
+//!     type Observation = Vec<f64>;
+//!     type Error = std::convert::Infallible;
+//!     fn start<R: Rng + ?Sized>(&mut self, _: &mut R) -> Result<Vec<f64>, Self::Error> {
+//!         Ok(vec![1.0])
+//!     }
+//!     fn resume(&mut self) -> Option<Vec<f64>> {
+//!         None
+//!     }
+//!     fn step<R: Rng + ?Sized>(&mut self, a: usize, _: &mut R) -> Result<Step<Vec<f64>>, Self::Error> {
+//!         let info = StepInfo { collision: a == 0, success: a == 1 };
+//!         Ok(Step { observation: vec![1.0], reward: a as f64, terminal: true, info })
+//!     }
+//! }
+//!
+//! let config = OffNacConfig {
+//!     step_size: StepSize::Normalised { alpha: 0.5 },
+//!     gamma: 1.0,
+//!     max_steps: 1,
+//!     ..OffNacConfig::default()
+//! }
+//! .validate()?;
+//! // theta is the logit of arm 0 against arm 1; start by preferring the bad arm.
+//! let mut learner = OffNac::new(LinearSoftmax::new(2, 1), vec![2.0], config)?;
+//! let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+//! for _ in 0..20 {
+//!     let record = learner.run_episode(&mut Bandit, &mut rng)?;
+//!     assert_eq!(record.steps, 1);
+//! }
+//! assert!(learner.theta()[0] < 0.0, "it learned to prefer arm 1");
+//! # Ok::<(), nac::NacError>(())
+//! ```
+//!
+//! This crate knows nothing about physics or about the snake robot. Hot loops (the
+//! recomputation of rho and the compatible features) are monomorphised over the policy, take
+//! caller-owned buffers and do not allocate per step; the pluggable per-episode rules
+//! ([`SigmaSchedule`], [`StartWeightRule`], [`BlockSchedule`]) are boxed trait objects called
+//! once per episode or iteration. `docs/actor.md` maps Algorithm 2 onto the code line by line.
 
 mod behaviour;
 mod blocks;
