@@ -2,7 +2,7 @@
 //! the same bodies, for counting instructions under `valgrind --tool=callgrind` (a count that,
 //! unlike wall time, does not depend on what else the machine is doing).
 //!
-//! `cargo run --release -p cpg-snake --example instruction_ratio -- env|bare [n]`
+//! `cargo run --release -p cpg-snake --example instruction_ratio -- env|bare|touched [n]`
 
 #[path = "../benches/support/bare.rs"]
 mod bare;
@@ -29,6 +29,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "bare" => {
             let mut w = bare::bare(&params, &walls);
             for _ in 0..n {
+                w.step();
+            }
+            println!("{}", w.bodies.len());
+        }
+        "touched" => {
+            // The bare loop, but every link's velocity is written each step as the servos and
+            // wheels do, which makes rapier rebuild its joint assembly.
+            let mut w = bare::bare(&params, &walls);
+            let links: Vec<_> = w
+                .bodies
+                .iter()
+                .filter(|(_, b)| b.is_dynamic())
+                .map(|(h, _)| h)
+                .collect();
+            for _ in 0..n {
+                for &h in &links {
+                    let v = w.bodies[h].linvel();
+                    w.bodies[h].set_linvel(v, false);
+                }
                 w.step();
             }
             println!("{}", w.bodies.len());
