@@ -88,12 +88,50 @@ impl Policy for LinearSoftmax {
         out: &mut [f64],
     ) -> f64 {
         let log_z = self.log_normaliser(theta, encoding);
+        // pi(a | x) once per action row of the block, not once per coordinate.
+        let mut row = usize::MAX;
+        let mut weight = 0.0;
         for (slot, j) in out.iter_mut().zip(block) {
             let (a, feature) = (j / self.features, j % self.features);
-            let pi_a = (self.logit(theta, encoding, a) - log_z).exp();
-            let indicator = if a == action { 1.0 } else { 0.0 };
-            *slot = (indicator - pi_a) * encoding[feature];
+            if a != row {
+                row = a;
+                let pi_a = (self.logit(theta, encoding, a) - log_z).exp();
+                weight = if a == action { 1.0 } else { 0.0 } - pi_a;
+            }
+            *slot = weight * encoding[feature];
         }
         self.logit(theta, encoding, action) - log_z
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compatible_features_are_finite_differences_of_log_pi() {
+        let policy = LinearSoftmax::new(3, 2);
+        let theta = [0.7, -1.2, 0.4, 2.0];
+        let x = [1.0, -0.6];
+        for action in 0..3 {
+            let mut analytic = [0.0; 4];
+            policy.compatible_features(&theta, &x, action, 0..4, &mut analytic);
+            for j in 0..4 {
+                let (mut plus, mut minus) = (theta, theta);
+                plus[j] += 1e-6;
+                minus[j] -= 1e-6;
+                let numeric = (policy.log_probability(&plus, &x, action)
+                    - policy.log_probability(&minus, &x, action))
+                    / 2e-6;
+                assert!((numeric - analytic[j]).abs() < 1e-8, "a {action} j {j}");
+            }
+            let mut part = [0.0; 2];
+            policy.compatible_features(&theta, &x, action, 1..3, &mut part);
+            assert_eq!(part, [analytic[1], analytic[2]]);
+        }
+        let total: f64 = (0..3)
+            .map(|a| policy.log_probability(&theta, &x, a).exp())
+            .sum();
+        assert!((total - 1.0).abs() < 1e-12);
     }
 }
