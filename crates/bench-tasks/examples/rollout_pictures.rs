@@ -18,6 +18,13 @@ use std::path::PathBuf;
 
 type Res<T> = Result<T, Box<dyn Error>>;
 
+/// A time-series panel: label, the value drawn, and the y range.
+type Panel = (
+    &'static str,
+    Box<dyn Fn(&bench_tasks::calibration::TraceRow) -> f64>,
+    (f64, f64),
+);
+
 fn main() -> Res<()> {
     let mut out = PathBuf::from("docs/figures/simulator");
     let mut seed = 0u64;
@@ -232,11 +239,7 @@ where
             }
         }
     }
-    let series: [(
-        &str,
-        Box<dyn Fn(&bench_tasks::calibration::TraceRow) -> f64>,
-        (f64, f64),
-    ); 3] = [
+    let series: [Panel; 3] = [
         (
             "cos(Lambda)",
             Box::new(|row| row.observation.lambda.cos()),

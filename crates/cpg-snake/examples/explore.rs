@@ -31,7 +31,6 @@ fn main() {
     let mut s = Snake::new(p.clone(), &walls, pose).unwrap();
     let mut slip = 0.0;
     let mut along = 0.0;
-    let heading0 = s.sensor().axis;
     for cycle in 0..4 {
         let h0 = s.head();
         for _ in 0..1000 {
@@ -52,7 +51,6 @@ fn main() {
         );
     }
     println!("mean |slip| / mean |along| = {:.3}", slip / along);
-    let _ = heading0;
     // Turn per burst as a function of phase.
     for k in 0..12 {
         let lam = k as f64 * std::f64::consts::TAU / 12.0;
@@ -66,8 +64,6 @@ fn main() {
             s.step(0).unwrap();
             n += 1;
         }
-        let before = axis_after(&mut s, 0);
-        let _ = before;
         let snap = s.snapshot();
         let a0 = axis_after(&mut s, 0);
         s.restore(&snap).unwrap();
