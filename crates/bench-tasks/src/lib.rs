@@ -27,6 +27,8 @@
 pub mod calibration;
 mod course;
 mod error;
+pub mod experiments;
+pub mod learning;
 mod start;
 mod task;
 

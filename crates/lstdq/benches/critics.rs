@@ -2,6 +2,8 @@
 //! (N = 150,000 samples), against one bare faer product of the same shapes (q x N times N x q)
 //! measured in the same run; and one Sherman-Morrison update.
 
+#![allow(missing_docs)] // criterion_group! defines an undocumented function.
+
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};

@@ -35,7 +35,8 @@ impl SolveOptions {
 
     /// Sets the condition limit (must be above 1; infinity accepts any non-singular A).
     pub fn with_max_condition(mut self, max_condition: f64) -> Result<Self, LstdError> {
-        if !(max_condition > 1.0) {
+        // Written so that NaN is refused too.
+        if max_condition.is_nan() || max_condition <= 1.0 {
             return Err(LstdError::InvalidParameter {
                 name: "max_condition",
                 value: max_condition,

@@ -1,49 +1,69 @@
-//! Draws the calibration pictures of `docs/simulator.md`: the crank course with the head path
-//! and body outlines under theta_before and theta_after (like the paper's figure 3), and the
-//! time series of a, cos Lambda, nu and d (like figure 4), as SVG and PNG.
-//!
-//! `cargo run --release -p bench-tasks --example rollout_pictures -- --out docs/figures/simulator [--seed N] [--steps N]`
-//!
-//! Text needs a TrueType font: DejaVu Sans from /usr/share/fonts/truetype/dejavu/, or the
-//! file named by the environment variable `OFFNAC_FONT`.
+//! Figures 3 and 4: the course with the head path and body outlines of a rollout, and the
+//! time series of a, cos Lambda, nu and d, as SVG and PNG. `cargo xtask pictures` draws them
+//! for the paper's theta_before and theta_after; `cargo xtask reproduce figures` for
+//! theta_before and the best policy learned in Table 1.
 
-use bench_tasks::calibration::{PaperPolicy, RolloutSummary, THETA_AFTER, THETA_BEFORE, rollout};
-use bench_tasks::{CrankConfig, CrankCourse, Point, SnakeParams};
+use std::f64::consts::{PI, TAU};
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow};
+use bench_tasks::calibration::{Controller, RolloutSummary, TraceRow, rollout};
+use bench_tasks::learning::to_policy_observation;
+use bench_tasks::{CrankConfig, CrankCourse, Observation, Point, SnakeParams};
 use cpg_snake::LinkPose;
+use hier_policy::cpg::{IMPULSE, NO_IMPULSE};
+use hier_policy::{FlatCpgPolicy, THETA_AFTER, THETA_BEFORE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::error::Error;
-use std::f64::consts::{PI, TAU};
-use std::path::PathBuf;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 
-type Res<T> = Result<T, Box<dyn Error>>;
+use crate::experiments::ExperimentPlan;
+use crate::plots::ensure_font;
+use crate::store::load_runs;
 
-/// A time-series panel: label, the value drawn, and the y range.
-type Panel = (
-    &'static str,
-    Box<dyn Fn(&bench_tasks::calibration::TraceRow) -> f64>,
-    (f64, f64),
-);
+/// The flat four-parameter CPG policy (eq. 28-30) at fixed parameters, as a controller.
+pub struct FlatController {
+    policy: FlatCpgPolicy,
+    theta: Vec<f64>,
+}
 
-fn main() -> Res<()> {
-    let mut out = PathBuf::from("docs/figures/simulator");
-    let mut seed = 0u64;
-    let mut steps = 16_000usize;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--out" => out = PathBuf::from(args.next().ok_or("--out needs a directory")?),
-            "--seed" => seed = args.next().ok_or("--seed needs a number")?.parse()?,
-            "--steps" => steps = args.next().ok_or("--steps needs a number")?.parse()?,
-            other => return Err(format!("unknown argument {other}").into()),
+impl FlatController {
+    /// The policy at `theta` (four parameters).
+    pub fn new(theta: &[f64]) -> Self {
+        Self {
+            policy: FlatCpgPolicy::four(),
+            theta: theta.to_vec(),
         }
     }
-    register_font()?;
-    std::fs::create_dir_all(&out)?;
+}
+
+impl Controller for FlatController {
+    fn act(&mut self, obs: &Observation, rng: &mut ChaCha8Rng) -> usize {
+        let p = self
+            .policy
+            .impulse_probability(&self.theta, &to_policy_observation(obs));
+        if rng.random::<f64>() < p {
+            IMPULSE
+        } else {
+            NO_IMPULSE
+        }
+    }
+}
+
+/// Rolls out each named policy from the same start state and draws the two pictures.
+pub fn draw_rollouts(
+    out: &Path,
+    named: &[(String, Vec<f64>)],
+    seed: u64,
+    steps: usize,
+) -> Result<()> {
+    ensure_font()?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let config = CrankConfig::default();
     let mut runs = Vec::new();
-    for (name, theta) in [("before", THETA_BEFORE), ("after", THETA_AFTER)] {
-        let mut r = rollout(&config, seed, &mut PaperPolicy { theta }, steps, true)?;
+    for (name, theta) in named {
+        let mut r = rollout(&config, seed, &mut FlatController::new(theta), steps, true)?;
         // Keep the first traversal only: up to the first pass or the crash.
         if let Some(t) = r.first_pass_step {
             // The row of the passing step already shows the robot back at its start state.
@@ -51,58 +71,92 @@ fn main() -> Res<()> {
             r.bodies.retain(|(s, _)| *s < t);
         }
         println!(
-            "{name}: {} steps, first pass {:?}, first contact {:?}, impulses {}",
+            "  {name}: {} steps, first pass {:?}, first contact {:?}, impulses {}",
             r.trace.len(),
             r.first_pass_step,
             r.first_contact_step,
             r.trace.iter().filter(|row| row.action == 1).count()
         );
-        runs.push((name, r));
+        runs.push((name.as_str(), r));
     }
     let course = CrankCourse::new();
     let params = config.snake.clone();
     let file = |stem: &str, ext: &str| out.join(format!("{stem}.{ext}"));
+    let names: Vec<&str> = runs.iter().map(|(n, _)| *n).collect();
+    let stem = format!("course_{}", names.join("_"));
     {
-        let (svg, png) = (
-            file("course_before_after", "svg"),
-            file("course_before_after", "png"),
-        );
-        let root = SVGBackend::new(&svg, (1200, 600)).into_drawing_area();
+        let (svg, png) = (file(&stem, "svg"), file(&stem, "png"));
+        let width = 600 * runs.len() as u32;
+        let root = SVGBackend::new(&svg, (width, 600)).into_drawing_area();
         draw_courses(&root, &course, &params, &runs)?;
-        root.present()?;
-        let root = BitMapBackend::new(&png, (1200, 600)).into_drawing_area();
+        root.present().map_err(|e| anyhow!("{e:?}"))?;
+        let root = BitMapBackend::new(&png, (width, 600)).into_drawing_area();
         draw_courses(&root, &course, &params, &runs)?;
-        root.present()?;
+        root.present().map_err(|e| anyhow!("{e:?}"))?;
     }
     for (name, r) in &runs {
         let stem = format!("timeseries_{name}");
         let (svg, png) = (file(&stem, "svg"), file(&stem, "png"));
         let root = SVGBackend::new(&svg, (1000, 800)).into_drawing_area();
         draw_series(&root, name, r)?;
-        root.present()?;
+        root.present().map_err(|e| anyhow!("{e:?}"))?;
         let root = BitMapBackend::new(&png, (1000, 800)).into_drawing_area();
         draw_series(&root, name, r)?;
-        root.present()?;
+        root.present().map_err(|e| anyhow!("{e:?}"))?;
     }
-    println!("pictures written to {}", out.display());
+    println!("  pictures written to {}", out.display());
     Ok(())
 }
 
-fn register_font() -> Res<()> {
-    let path = std::env::var_os("OFFNAC_FONT")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"));
-    let bytes = std::fs::read(&path).map_err(|e| {
-        format!(
-            "cannot read the font {} ({e}); install fonts-dejavu-core or set OFFNAC_FONT to a .ttf file",
-            path.display()
-        )
-    })?;
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-        .map_err(|_| format!("{} is not a usable TrueType font", path.display()))?;
-    Ok(())
+/// The paper's two published policies (the simulator's calibration pictures).
+pub fn paper_pictures(out: &Path, seed: u64, steps: usize) -> Result<()> {
+    draw_rollouts(
+        out,
+        &[
+            ("before".to_string(), THETA_BEFORE.to_vec()),
+            ("after".to_string(), THETA_AFTER.to_vec()),
+        ],
+        seed,
+        steps,
+    )
 }
+
+/// Figures 3 and 4 for theta_before and the best policy learned by off-NAC in `plan`
+/// (Table 1): the successful run with the earliest first pass.
+pub fn best_policy_pictures(out: &Path, plan: &ExperimentPlan) -> Result<()> {
+    let Some(m) = plan.methods.first() else {
+        return Ok(());
+    };
+    let runs = load_runs(out, plan.name, &m.name)?;
+    let best = runs
+        .iter()
+        .filter(|r| r.success)
+        .min_by_key(|r| (r.first_pass_episode.unwrap_or(usize::MAX), r.run))
+        .or_else(|| {
+            runs.iter()
+                .min_by_key(|r| (r.first_pass_episode.unwrap_or(usize::MAX), r.run))
+        });
+    let Some(best) = best else { return Ok(()) };
+    let Some(theta) = best.episodes.last().map(|e| e.theta.clone()) else {
+        return Ok(());
+    };
+    println!(
+        "figures 3 and 4: theta_before and the final theta of {} run {}: {theta:?}",
+        m.name, best.run
+    );
+    draw_rollouts(
+        &out.join("figures"),
+        &[
+            ("before".to_string(), THETA_BEFORE.to_vec()),
+            ("learned".to_string(), theta),
+        ],
+        0,
+        16_000,
+    )
+}
+
+/// A time-series panel: label, the value drawn, and the y range.
+type Panel = (&'static str, Box<dyn Fn(&TraceRow) -> f64>, (f64, f64));
 
 fn link_outline(l: &LinkPose, p: &SnakeParams) -> Vec<(f64, f64)> {
     let a = Point::from_angle(l.angle);
@@ -122,11 +176,11 @@ fn draw_courses<DB: DrawingBackend>(
     course: &CrankCourse,
     params: &SnakeParams,
     runs: &[(&str, RolloutSummary)],
-) -> Res<()>
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE)?;
+    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
     let panels = root.split_evenly((1, runs.len()));
     for (area, (name, r)) in panels.iter().zip(runs) {
         let caption = match r.first_pass_step {
@@ -185,11 +239,11 @@ fn draw_series<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     name: &str,
     r: &RolloutSummary,
-) -> Res<()>
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE)?;
+    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
     let n = r.trace.len().max(1) as f64;
     let (title, rest) = root.split_vertically(30);
     title.titled(

@@ -1,0 +1,198 @@
+//! The summary of an experiment: successes and episodes to the first pass per method, beside
+//! the paper's numbers, as `summary.json` and `summary.md`.
+
+use std::path::Path;
+
+use anyhow::Result;
+use serde::Serialize;
+
+use crate::experiments::ExperimentPlan;
+use crate::store::{RunRecord, load_runs, write_atomic};
+
+/// What one method achieved over its finished runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodSummary {
+    /// Method name.
+    pub method: String,
+    /// Finished runs.
+    pub runs: usize,
+    /// Runs that met the success criterion.
+    pub successes: usize,
+    /// Runs with at least one pass during learning.
+    pub runs_with_a_pass: usize,
+    /// Mean first-pass episode over the runs with a pass.
+    pub mean_first_pass: Option<f64>,
+    /// Standard deviation of the first-pass episode over the runs with a pass.
+    pub sd_first_pass: Option<f64>,
+    /// Smallest and largest first-pass episode.
+    pub range_first_pass: Option<(usize, usize)>,
+    /// Mean average reward over the last 10 % of episodes, over runs.
+    pub final_average_reward: Option<f64>,
+    /// The paper's successful runs (out of 10) and mean episodes to the first pass.
+    pub paper_successes: Option<usize>,
+    /// The paper's mean episodes to the first pass.
+    pub paper_mean_first_pass: Option<f64>,
+    /// Seconds of computation over all runs.
+    pub seconds: f64,
+}
+
+/// Summarises the runs of one method.
+pub fn summarise(
+    method: &str,
+    runs: &[RunRecord],
+    paper: (Option<usize>, Option<f64>),
+) -> MethodSummary {
+    let firsts: Vec<usize> = runs.iter().filter_map(|r| r.first_pass_episode).collect();
+    let n = firsts.len() as f64;
+    let mean = (!firsts.is_empty()).then(|| firsts.iter().sum::<usize>() as f64 / n);
+    let sd = mean.map(|m| (firsts.iter().map(|&f| (f as f64 - m).powi(2)).sum::<f64>() / n).sqrt());
+    let range = (!firsts.is_empty())
+        .then(|| (*firsts.iter().min().unwrap(), *firsts.iter().max().unwrap()));
+    let finals: Vec<f64> = runs
+        .iter()
+        .filter(|r| !r.episodes.is_empty())
+        .map(|r| {
+            let tail = (r.episodes.len() / 10).max(1);
+            let last = &r.episodes[r.episodes.len() - tail..];
+            last.iter().map(|e| e.average_reward).sum::<f64>() / last.len() as f64
+        })
+        .collect();
+    MethodSummary {
+        method: method.to_string(),
+        runs: runs.len(),
+        successes: runs.iter().filter(|r| r.success).count(),
+        runs_with_a_pass: firsts.len(),
+        mean_first_pass: mean,
+        sd_first_pass: sd,
+        range_first_pass: range,
+        final_average_reward: (!finals.is_empty())
+            .then(|| finals.iter().sum::<f64>() / finals.len() as f64),
+        paper_successes: paper.0,
+        paper_mean_first_pass: paper.1,
+        seconds: runs.iter().map(|r| r.seconds).sum(),
+    }
+}
+
+/// The whole summary file of an experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentSummary {
+    /// Experiment name.
+    pub experiment: String,
+    /// What it compares.
+    pub title: String,
+    /// Whether these are the quick settings.
+    pub quick: bool,
+    /// Master seed.
+    pub master_seed: u64,
+    /// Git revision of the code that ran.
+    pub git_revision: String,
+    /// Settings per method (from the first finished run).
+    pub settings: Vec<(String, serde_json::Value)>,
+    /// Seeds per method and run.
+    pub seeds: Vec<(String, usize, u64)>,
+    /// Results per method.
+    pub methods: Vec<MethodSummary>,
+}
+
+/// Reads the finished runs of `plan` under `out` and writes `summary.json` and `summary.md`.
+pub fn write_summary(
+    out: &Path,
+    plan: &ExperimentPlan,
+    quick: bool,
+    master_seed: u64,
+) -> Result<ExperimentSummary> {
+    let mut methods = Vec::new();
+    let mut settings = Vec::new();
+    let mut seeds = Vec::new();
+    for m in &plan.methods {
+        let runs = load_runs(out, plan.name, &m.name)?;
+        if let Some(first) = runs.first() {
+            settings.push((m.name.clone(), first.settings.clone()));
+        }
+        seeds.extend(runs.iter().map(|r| (m.name.clone(), r.run, r.seed)));
+        methods.push(summarise(
+            &m.name,
+            &runs,
+            (m.paper_successes, m.paper_mean_first_pass),
+        ));
+    }
+    let summary = ExperimentSummary {
+        experiment: plan.name.to_string(),
+        title: plan.title.to_string(),
+        quick,
+        master_seed,
+        git_revision: git_revision(),
+        settings,
+        seeds,
+        methods,
+    };
+    let dir = out.join(plan.name);
+    write_atomic(
+        &dir.join("summary.json"),
+        &serde_json::to_vec_pretty(&summary)?,
+    )?;
+    write_atomic(&dir.join("summary.md"), markdown(&summary, plan).as_bytes())?;
+    Ok(summary)
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// The summary as a Markdown table, the paper's numbers beside ours.
+pub fn markdown(s: &ExperimentSummary, plan: &ExperimentPlan) -> String {
+    let mut md = String::new();
+    md.push_str(&format!("# {}: {}\n\n", s.experiment, s.title));
+    if s.quick {
+        md.push_str("**Quick reproduction**: fewer runs and episodes than the paper; the numbers are indicative only.\n\n");
+    }
+    md.push_str(&format!("Success: {}.\n\n", plan.success_rule));
+    md.push_str("| method | paper: successful runs | paper: mean episodes to first pass | ours: successful runs | ours: runs with a pass | ours: mean episodes to first pass (sd; min-max) | ours: final average reward |\n");
+    md.push_str("| --- | --- | --- | --- | --- | --- | --- |\n");
+    for m in &s.methods {
+        let paper_runs = m
+            .paper_successes
+            .map_or("-".to_string(), |x| format!("{x}/10"));
+        let ours_first = match (m.mean_first_pass, m.sd_first_pass, m.range_first_pass) {
+            (Some(mean), Some(sd), Some((lo, hi))) => format!("{mean:.1} ({sd:.1}; {lo}-{hi})"),
+            _ => "-".to_string(),
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} | {}/{} | {}/{} | {} | {} |\n",
+            m.method,
+            paper_runs,
+            fmt_opt(m.paper_mean_first_pass, 1),
+            m.successes,
+            m.runs,
+            m.runs_with_a_pass,
+            m.runs,
+            ours_first,
+            fmt_opt(m.final_average_reward, 5),
+        ));
+    }
+    md.push_str(&format!(
+        "\nMaster seed {}, git revision `{}`. Settings per method are in `summary.json`.\n",
+        s.master_seed, s.git_revision
+    ));
+    md
+}
+
+/// The git revision of the working tree, with `-dirty` when it has changes.
+pub fn git_revision() -> String {
+    let run = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match run(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(rev) => {
+            let dirty = run(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty { format!("{rev}-dirty") } else { rev }
+        }
+        None => "unknown".to_string(),
+    }
+}

@@ -1,0 +1,85 @@
+//! `cargo xtask sweep`: how Table 1's conclusion depends on alpha and gamma. Both methods get
+//! the same grid, so the tuning budget of the baseline equals ours.
+
+use std::path::Path;
+
+use anyhow::Result;
+use bench_tasks::experiments::{Method, MethodSettings};
+
+use crate::experiments::{ExperimentPlan, FigureRun, MethodPlan, Scale};
+use crate::store::{Shard, write_atomic};
+use crate::summary::summarise;
+
+/// The grid.
+pub const ALPHAS: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
+/// The grid.
+pub const GAMMAS: [f64; 3] = [0.95, 0.99, 0.999];
+
+/// The sweep as one plan: a method per (learner, alpha, gamma).
+pub fn sweep_plan(scale: &Scale) -> ExperimentPlan {
+    let mut methods = Vec::new();
+    for method in [Method::OffNac, Method::OnNac] {
+        for alpha in ALPHAS {
+            for gamma in GAMMAS {
+                methods.push(MethodPlan {
+                    name: format!("{}_alpha{alpha}_gamma{gamma}", method.name()),
+                    label: format!("{} alpha {alpha} gamma {gamma}", method.name()),
+                    settings: MethodSettings::paper(method)
+                        .with_alpha(alpha)
+                        .with_gamma(gamma),
+                    paper_successes: None,
+                    paper_mean_first_pass: None,
+                    figure_run: FigureRun::Typical,
+                });
+            }
+        }
+    }
+    let (runs, episodes) = if scale.quick { (2, 40) } else { (4, 150) };
+    ExperimentPlan {
+        name: "sweep",
+        title: "Table 1's methods over alpha and gamma",
+        figure: "sweep",
+        figure_title: "Sweep",
+        success_rule: "the final policy passes twice without a wall contact",
+        methods,
+        runs: scale.runs.unwrap_or(runs),
+        episodes: scale.episodes.unwrap_or(episodes),
+        quick: scale.quick,
+    }
+}
+
+/// Runs the sweep and writes `sweep/summary.md`.
+pub fn sweep(out: &Path, scale: &Scale, seed: u64, jobs: usize) -> Result<()> {
+    let plan = sweep_plan(scale);
+    println!(
+        "sweep: {} settings x {} runs x {} episodes{}",
+        plan.methods.len(),
+        plan.runs,
+        plan.episodes,
+        if scale.quick { " [quick]" } else { "" }
+    );
+    crate::run_plans(out, std::slice::from_ref(&plan), seed, jobs, Shard::ALL)?;
+    let mut md = format!(
+        "# Sweep of alpha and gamma (Table 1's task){}\n\n{} runs per setting, {} episodes, master seed {seed}. Normalised steps of length alpha for both methods.\n\n| method | alpha | gamma | successful runs | runs with a pass | mean first pass |\n| --- | --- | --- | --- | --- | --- |\n",
+        if scale.quick { " [quick]" } else { "" },
+        plan.runs,
+        plan.episodes
+    );
+    for m in &plan.methods {
+        let runs = crate::store::load_runs(out, plan.name, &m.name)?;
+        let s = summarise(&m.name, &runs, (None, None));
+        let (method, rest) = m.name.split_once("_alpha").unwrap_or((&m.name, ""));
+        let (alpha, gamma) = rest.split_once("_gamma").unwrap_or((rest, ""));
+        md.push_str(&format!(
+            "| {method} | {alpha} | {gamma} | {}/{} | {}/{} | {} |\n",
+            s.successes,
+            s.runs,
+            s.runs_with_a_pass,
+            s.runs,
+            s.mean_first_pass.map_or("-".into(), |x| format!("{x:.1}"))
+        ));
+    }
+    write_atomic(&out.join("sweep").join("summary.md"), md.as_bytes())?;
+    println!("{md}");
+    Ok(())
+}
