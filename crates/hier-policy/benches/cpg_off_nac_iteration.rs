@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use hier_policy::{CpgObservation, FlatCpgPolicy, HierarchicalCpgPolicy, THETA_AFTER};
-use nac::{EpisodeEnd, OffNac, OffNacConfig, Policy, RecordedTrajectory, Trajectory};
+use nac::{EpisodeEnd, OffNac, OffNacConfig, Par, Policy, RecordedTrajectory, Trajectory};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -21,12 +21,14 @@ const T: usize = 3000;
 fn learner<P: Policy<Observation = CpgObservation> + Clone>(
     policy: P,
     theta: Vec<f64>,
+    par: Par,
 ) -> OffNac<P> {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let config = OffNacConfig {
         capacity: K,
         max_steps: T,
         delta: 1e-3,
+        critic_parallelism: par,
         ..OffNacConfig::default()
     };
     let mut learner =
@@ -104,7 +106,7 @@ fn iteration(c: &mut Criterion) {
         .sample_size(20)
         .measurement_time(Duration::from_secs(8));
 
-    let mut flat = learner(FlatCpgPolicy::four(), THETA_AFTER.to_vec());
+    let mut flat = learner(FlatCpgPolicy::four(), THETA_AFTER.to_vec(), Par::Seq);
     report("flat-4, q = 8", &mut flat, 0..4);
     group.bench_with_input(BenchmarkId::new("flat4", 8), &8, |b, _| {
         b.iter(|| flat.natural_gradient(0..4).unwrap())
@@ -117,7 +119,7 @@ fn iteration(c: &mut Criterion) {
         *x += rng.random_range(-0.3..0.3);
     }
     let leaf_layer = policy.tree().layer_range(5);
-    let mut tree = learner(policy, theta);
+    let mut tree = learner(policy, theta.clone(), Par::Seq);
     report(
         "hierarchical layer 5, q = 64",
         &mut tree,
@@ -126,6 +128,19 @@ fn iteration(c: &mut Criterion) {
     group.bench_with_input(BenchmarkId::new("hierarchical_layer5", 64), &64, |b, _| {
         b.iter(|| tree.natural_gradient(leaf_layer.clone()).unwrap())
     });
+    // The same iteration with the critic's products on both cores of this machine.
+    let threads = std::num::NonZeroUsize::new(2).unwrap();
+    let mut tree2 = learner(policy, theta, Par::Rayon(threads));
+    report(
+        "hierarchical layer 5, q = 64, critic on 2 threads",
+        &mut tree2,
+        leaf_layer.clone(),
+    );
+    group.bench_with_input(
+        BenchmarkId::new("hierarchical_layer5_critic_2_threads", 64),
+        &64,
+        |b, _| b.iter(|| tree2.natural_gradient(leaf_layer.clone()).unwrap()),
+    );
     group.finish();
 }
 

@@ -1,7 +1,7 @@
 //! Hyper-parameters, validated once: [`OffNacConfig`] -> [`ValidOffNacConfig`] and
 //! [`OnNacConfig`] -> [`ValidOnNacConfig`].
 
-use lstdq::{DEFAULT_MAX_CONDITION, LstdParams, RestartConvention, SolveOptions};
+use lstdq::{DEFAULT_MAX_CONDITION, LstdParams, Par, RestartConvention, SolveOptions};
 
 use crate::ConfigError;
 use crate::behaviour::Exploration;
@@ -86,6 +86,10 @@ pub struct OffNacConfig {
     pub start_weights: StartWeights,
     /// How a start weight g_t > 0 at t >= 1 enters the critic's trace (see lstdq).
     pub restart: RestartConvention,
+    /// Threads for the critic's block products (lines 26-27). `Par::Seq` (the default) is
+    /// right when independent runs already occupy the cores; `Par::rayon(n)` speeds up a single
+    /// learner. It does not change the mathematics (only the summation order of the products).
+    pub critic_parallelism: Par,
 }
 
 impl Default for OffNacConfig {
@@ -103,6 +107,7 @@ impl Default for OffNacConfig {
             exploration: Exploration::Constant { sigma: 0.0 },
             start_weights: StartWeights::InitialState,
             restart: RestartConvention::StateRestart,
+            critic_parallelism: Par::Seq,
         }
     }
 }

@@ -5,7 +5,9 @@
 use std::ops::Range;
 use std::time::{Duration, Instant};
 
-use lstdq::{AdvantageTrajectory, LstdParams, RestartConvention, SolveOptions, StatisticsBuilder};
+use lstdq::{
+    AdvantageTrajectory, LstdParams, Par, RestartConvention, SolveOptions, StatisticsBuilder,
+};
 
 use crate::{NacError, NaturalGradient, Policy, Trajectory};
 
@@ -18,6 +20,7 @@ const TINY_WEIGHT: f64 = 1e-150;
 pub(crate) struct Workspace {
     params: LstdParams,
     solve: SolveOptions,
+    par: Par,
     builders: Vec<StatisticsBuilder>,
     features: Vec<f64>,
     log_pi: Vec<f64>,
@@ -26,10 +29,11 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    pub(crate) fn new(params: LstdParams, solve: SolveOptions) -> Self {
+    pub(crate) fn new(params: LstdParams, solve: SolveOptions, par: Par) -> Self {
         Self {
             params,
             solve,
+            par,
             builders: Vec::new(),
             features: Vec::new(),
             log_pi: Vec::new(),
@@ -42,7 +46,8 @@ impl Workspace {
         let index = match self.builders.iter().position(|b| b.dim() == q) {
             Some(index) => index,
             None => {
-                self.builders.push(StatisticsBuilder::new(q, self.params));
+                self.builders
+                    .push(StatisticsBuilder::new(q, self.params).with_parallelism(self.par));
                 self.builders.len() - 1
             }
         };

@@ -79,7 +79,7 @@ pub use blocks::{AllParameters, BlockSchedule};
 pub use config::{OffNacConfig, OnNacConfig, StepSize, ValidOffNacConfig, ValidOnNacConfig};
 pub use environment::{Environment, Step, StepInfo};
 pub use error::{ConfigError, NacError};
-pub use lstdq::{EpisodeEnd, LstdError, RestartConvention};
+pub use lstdq::{EpisodeEnd, LstdError, Par, RestartConvention};
 pub use off_nac::OffNac;
 pub use on_nac::OnNac;
 pub use policy::{Policy, logistic, softplus};

@@ -46,7 +46,11 @@ impl<P: Policy> OffNac<P> {
     pub fn new(policy: P, theta0: Vec<f64>, config: ValidOffNacConfig) -> Result<Self, NacError> {
         check_theta(&policy, &theta0)?;
         let settings = config.get();
-        let workspace = Workspace::new(config.lstd_params(), config.solve_options());
+        let workspace = Workspace::new(
+            config.lstd_params(),
+            config.solve_options(),
+            settings.critic_parallelism,
+        );
         Ok(Self {
             xi: theta0.clone(),
             theta: theta0,
