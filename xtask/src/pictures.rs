@@ -7,49 +7,16 @@ use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow};
-use bench_tasks::calibration::{Controller, RolloutSummary, TraceRow, rollout};
-use bench_tasks::learning::to_policy_observation;
-use bench_tasks::{CrankConfig, CrankCourse, Observation, Point, SnakeParams};
+use bench_tasks::calibration::{PaperPolicy, RolloutSummary, TraceRow, rollout};
+use bench_tasks::{CrankConfig, CrankCourse, Point, SnakeParams};
 use cpg_snake::LinkPose;
-use hier_policy::cpg::{IMPULSE, NO_IMPULSE};
-use hier_policy::{FlatCpgPolicy, THETA_AFTER, THETA_BEFORE};
+use hier_policy::{THETA_AFTER, THETA_BEFORE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
 
 use crate::experiments::ExperimentPlan;
 use crate::plots::ensure_font;
 use crate::store::load_runs;
-
-/// The flat four-parameter CPG policy (eq. 28-30) at fixed parameters, as a controller.
-pub struct FlatController {
-    policy: FlatCpgPolicy,
-    theta: Vec<f64>,
-}
-
-impl FlatController {
-    /// The policy at `theta` (four parameters).
-    pub fn new(theta: &[f64]) -> Self {
-        Self {
-            policy: FlatCpgPolicy::four(),
-            theta: theta.to_vec(),
-        }
-    }
-}
-
-impl Controller for FlatController {
-    fn act(&mut self, obs: &Observation, rng: &mut ChaCha8Rng) -> usize {
-        let p = self
-            .policy
-            .impulse_probability(&self.theta, &to_policy_observation(obs));
-        if rng.random::<f64>() < p {
-            IMPULSE
-        } else {
-            NO_IMPULSE
-        }
-    }
-}
 
 /// Rolls out each named policy from the same start state and draws the two pictures.
 pub fn draw_rollouts(
@@ -63,7 +30,13 @@ pub fn draw_rollouts(
     let config = CrankConfig::default();
     let mut runs = Vec::new();
     for (name, theta) in named {
-        let mut r = rollout(&config, seed, &mut FlatController::new(theta), steps, true)?;
+        let theta: [f64; 4] = theta.as_slice().try_into().map_err(|_| {
+            anyhow!(
+                "{name}: figures 3 and 4 need the four-parameter policy, got {} parameters",
+                theta.len()
+            )
+        })?;
+        let mut r = rollout(&config, seed, &mut PaperPolicy { theta }, steps, true)?;
         // Keep the first traversal only: up to the first pass or the crash.
         if let Some(t) = r.first_pass_step {
             // The row of the passing step already shows the robot back at its start state.

@@ -1,64 +1,24 @@
 //! The controllers the simulator is calibrated against, and a rollout that measures them.
 //!
-//! [`PaperPolicy`] is the paper's stochastic impulse policy, eq. 28-30, with the two published
-//! parameter vectors [`THETA_BEFORE`] and [`THETA_AFTER`] (section 4.2). It is a small,
-//! self-contained copy for calibration; the learning code uses the shared implementation in
-//! `hier-policy`. [`WallAvoider`] is a hand-written controller that turns away from near
+//! [`PaperPolicy`] is the paper's stochastic impulse policy, eq. 28-30 (the shared
+//! implementation of `hier-policy`), with the two published parameter vectors [`THETA_BEFORE`]
+//! and [`THETA_AFTER`] (section 4.2). [`WallAvoider`] is a hand-written controller that turns away from near
 //! walls; [`NeverTurn`] never sends an impulse.
 
 use crate::{CrankConfig, CrankTask, EpisodeEnd, TaskError};
 use cpg_snake::{LinkPose, Observation, Point};
+use hier_policy::FlatCpgPolicy;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{PI, TAU};
 
-/// The paper's theta before learning, section 4.2: "soon hit the wall and got stuck".
-pub const THETA_BEFORE: [f64; 4] = [-7.52, -4.75, -1.68, -5.46];
-/// The paper's theta after learning: passes the course repeatedly.
-pub const THETA_AFTER: [f64; 4] = [-33.52, -5.64, -18.45, -6.06];
-
-/// Centres of the eight Gaussians of eq. 30 over (d, nu).
-pub const MU_D: [f64; 8] = [0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0];
-/// See [`MU_D`].
-pub const MU_NU: [f64; 8] = [
-    0.0,
-    0.0,
-    2.0 * PI / 3.0,
-    2.0 * PI / 3.0,
-    2.0 * PI,
-    2.0 * PI,
-    4.0 * PI / 3.0,
-    4.0 * PI / 3.0,
-];
-/// Width sigma_d of the Gaussians in d (m).
-pub const SIGMA_D: f64 = 0.3;
-/// Width sigma_nu of the Gaussians in nu (rad).
-pub const SIGMA_NU: f64 = 2.0 * PI / 3.0;
-
-/// The eight normalised Gaussians psi_i(d, nu) of eq. 30.
-pub fn basis(d: f64, nu: f64) -> [f64; 8] {
-    let mut g = [0.0; 8];
-    let mut sum = 0.0;
-    for i in 0..8 {
-        let zd = (d - MU_D[i]) / SIGMA_D;
-        let zn = (nu - MU_NU[i]) / SIGMA_NU;
-        g[i] = (-0.5 * (zd * zd + zn * zn)).exp();
-        sum += g[i];
-    }
-    if sum > 0.0 {
-        for x in &mut g {
-            *x /= sum;
-        }
-    }
-    g
-}
+pub use hier_policy::{THETA_AFTER, THETA_BEFORE};
 
 /// Eq. 29-30: the probability of an impulse,
-/// `p = 1 / (1 + exp(-Psi0 cos(Lambda - 1.5) + 10))`, `Psi0 = sum_i theta_i (psi_i - psi_{i+4})`.
+/// `p = 1 / (1 + exp(-Psi0 cos(Lambda - 1.5) + 10))`, `Psi0 = sum_i theta_i (psi_i - psi_{i+4})`,
+/// by the shared implementation in `hier-policy`.
 pub fn impulse_probability(theta: &[f64; 4], obs: &Observation) -> f64 {
-    let psi = basis(obs.d, obs.nu);
-    let psi0: f64 = (0..4).map(|i| theta[i] * (psi[i] - psi[i + 4])).sum();
-    1.0 / (1.0 + (-psi0 * (obs.lambda - 1.5).cos() + 10.0).exp())
+    FlatCpgPolicy::four().impulse_probability(theta, &crate::learning::to_policy_observation(obs))
 }
 
 /// A controller for the calibration rollouts.
