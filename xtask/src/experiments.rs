@@ -93,7 +93,7 @@ pub fn plan(name: &str, scale: &Scale) -> Result<ExperimentPlan> {
     let (full, quick, mut p) = match name {
         "table1" => (
             (10, 500),
-            (2, 40),
+            (3, 100),
             ExperimentPlan {
                 name: "table1",
                 title: "off-NAC against on-NAC (section 4.2, Table 1)",
@@ -121,7 +121,7 @@ pub fn plan(name: &str, scale: &Scale) -> Result<ExperimentPlan> {
         ),
         "table2" => (
             (10, 500),
-            (2, 40),
+            (3, 100),
             ExperimentPlan {
                 name: "table2",
                 title: "off-NAC_0 against off-NAC_2 from theta0 ~ U[39,41]^4 (section 4.2, Table 2)",
@@ -149,7 +149,7 @@ pub fn plan(name: &str, scale: &Scale) -> Result<ExperimentPlan> {
         ),
         "table4" => (
             (10, 100),
-            (2, 20),
+            (3, 40),
             ExperimentPlan {
                 name: "table4",
                 title: "hierarchical against flat 32-parameter off-NAC (section 4.3, Table 4)",
