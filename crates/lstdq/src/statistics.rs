@@ -169,6 +169,23 @@ impl StatisticsBuilder {
         self
     }
 
+    /// Sets how many samples a block holds before it is multiplied (at least 1; the default
+    /// keeps each block near 256 KiB). Larger blocks mean fewer, larger products; the
+    /// statistics do not depend on it beyond rounding. Pending samples are multiplied first.
+    pub fn with_block_columns(mut self, columns: usize) -> Self {
+        self.flush();
+        let columns = columns.max(1);
+        self.block_cols = columns;
+        self.z_block = vec![0.0; self.q * columns];
+        self.d_block = vec![0.0; (self.q + 1) * columns];
+        self
+    }
+
+    /// How many samples a block holds.
+    pub fn block_columns(&self) -> usize {
+        self.block_cols
+    }
+
     /// The constants in use.
     pub fn params(&self) -> &LstdParams {
         &self.params

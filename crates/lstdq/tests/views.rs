@@ -87,6 +87,15 @@ proptest! {
             sum.merge(&single.finish()).unwrap();
         }
         let together = together.finish();
+        // The block size changes only the summation order.
+        let mut tiny_blocks = StatisticsBuilder::new(q, params).with_block_columns(7);
+        for d in &data {
+            let traj = QTrajectory::new(q, &d.features, &d.rewards, EpisodeEnd::Truncated).with_rho(&d.rho);
+            tiny_blocks.add(&traj).unwrap();
+        }
+        let tiny_blocks = tiny_blocks.finish();
+        prop_assert!(rel_diff(&mat_vec(tiny_blocks.a()), &mat_vec(together.a())) < 1e-12);
+        prop_assert!(rel_diff(tiny_blocks.b(), together.b()) < 1e-12);
         prop_assert_eq!(together.trajectories(), k);
         prop_assert!(rel_diff(&mat_vec(together.a()), &mat_vec(sum.a())) < 1e-12);
         prop_assert!(rel_diff(together.b(), sum.b()) < 1e-12);
