@@ -255,9 +255,73 @@ fn eta(args: &Args) -> Res<()> {
                 g.effective_steps,
             );
         }
+        println!("# Fisher information of the store at theta:");
+        print_fisher(&policy, &theta, learner.store());
     }
     println!("mean final direction over seeds: {mean_dir:+.2?}");
     Ok(())
+}
+
+/// F = sum_t p_t (1 - p_t) cos^2(Lambda_t - 1.5) x_t x_t' over the stored steps, the Fisher
+/// information of the impulse policy; prints its eigenvalues and eigenvectors.
+fn print_fisher(policy: &FlatCpgPolicy, theta: &[f64], store: &nac::TrajectoryStore) {
+    let e = policy.encoding_dim();
+    let mut f = [[0.0; 4]; 4];
+    for t in store.iter() {
+        for k in 0..t.len() {
+            let enc = &t.encodings()[k * e..(k + 1) * e];
+            let p = policy.log_probability(theta, enc, IMPULSE).exp();
+            let w = p * (1.0 - p) * enc[0] * enc[0];
+            for i in 0..4 {
+                for j in 0..4 {
+                    f[i][j] += w * enc[1 + i] * enc[1 + j];
+                }
+            }
+        }
+    }
+    let (values, vectors) = jacobi_eigen(f);
+    for (value, vector) in values.iter().zip(&vectors) {
+        println!("  eigenvalue {value:.3e} eigenvector {vector:+.2?}");
+    }
+}
+
+/// Eigenvalues (descending) and unit eigenvectors of a symmetric 4 x 4 matrix (cyclic Jacobi).
+fn jacobi_eigen(mut a: [[f64; 4]; 4]) -> ([f64; 4], [[f64; 4]; 4]) {
+    let mut v = [[0.0; 4]; 4];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for _ in 0..100 {
+        for p in 0..4 {
+            for q in p + 1..4 {
+                if a[p][q].abs() < 1e-300 {
+                    continue;
+                }
+                let phi = 0.5 * (2.0 * a[p][q]).atan2(a[q][q] - a[p][p]);
+                let (s, c) = phi.sin_cos();
+                for k in 0..4 {
+                    let (akp, akq) = (a[k][p], a[k][q]);
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
+                }
+                for k in 0..4 {
+                    let (apk, aqk) = (a[p][k], a[q][k]);
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                for row in v.iter_mut() {
+                    let (vp, vq) = (row[p], row[q]);
+                    row[p] = c * vp - s * vq;
+                    row[q] = s * vp + c * vq;
+                }
+            }
+        }
+    }
+    let mut order: Vec<usize> = (0..4).collect();
+    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let values = std::array::from_fn(|k| a[order[k]][order[k]]);
+    let vectors = std::array::from_fn(|k| std::array::from_fn(|i| v[i][order[k]]));
+    (values, vectors)
 }
 
 fn learn(args: &Args) -> Res<()> {

@@ -3,7 +3,8 @@
 //!
 //! Where the paper gives a number it is used; where it is silent (the step size alpha, the
 //! discount gamma, the regulariser delta, on-NAC's forgetting factor beta, the initial tree
-//! parameters) the choice is made here, once, and documented in `docs/results.md`. The same
+//! parameters) the choice is made here, once, and documented in `docs/results.md` (the
+//! learning constants and the diagnosis behind them in `docs/learning.md`). The same
 //! step rule, alpha, gamma and delta serve off-NAC and its baselines.
 
 use std::time::Instant;
@@ -127,15 +128,29 @@ pub struct MethodSettings {
     pub evaluation_steps: usize,
 }
 
-/// The step size both Table 1 methods use: normalised steps of length alpha (see
-/// `docs/results.md` for the choice and the sweep).
-pub const DEFAULT_ALPHA: f64 = 2.0;
-/// The discount gamma of every method.
-pub const DEFAULT_GAMMA: f64 = 0.99;
-/// The regulariser delta of every method.
-pub const DEFAULT_DELTA: f64 = 1e-6;
-/// On-NAC's forgetting factor beta.
-pub const DEFAULT_BETA: f64 = 0.0;
+/// The step size both Table 1 methods use: normalised steps of length alpha
+/// (`docs/learning.md` has the sweep that chose it).
+pub const DEFAULT_ALPHA: f64 = 8.0;
+/// The discount gamma of every method. A crash is credited to turns made hundreds to a
+/// thousand steps before it, so the horizon 1 / (1 - gamma) must exceed that; 0.99 (100 steps)
+/// could not learn (`docs/learning.md`).
+pub const DEFAULT_GAMMA: f64 = 0.9999;
+/// The regulariser delta of every method (Algorithm 2, line 29).
+///
+/// It is large on purpose. The compatible features of eq. 30 are nearly collinear in pairs
+/// (psi_1 - psi_5 with psi_3 - psi_7, psi_2 - psi_6 with psi_4 - psi_8), so the policy's
+/// Fisher information over a store of ten 3000-step episodes has eigenvalues from about 3 down
+/// to 1e-5 (condition 1e3-1e4). With delta = 1e-6 the noise of eta along the two weakest
+/// directions is amplified by that condition number and the normalised step spends its whole
+/// length there: theta random-walks along them with a random sign. delta = 1000 dominates the
+/// advantage block of A (its entries are of order 0.1-10), which damps those directions; eta
+/// then points along a baseline-corrected gradient, whose direction agrees with
+/// finite differences of the return (`docs/learning.md`).
+pub const DEFAULT_DELTA: f64 = 1000.0;
+/// On-NAC's forgetting factor beta, tuned with the same budget as off-NAC's constants
+/// (`docs/learning.md`: at the shared alpha, gamma and delta, beta = 0.9 passed 16 of 16 seeds,
+/// against 9 of 16 at beta = 0).
+pub const DEFAULT_BETA: f64 = 0.9;
 
 impl MethodSettings {
     /// The paper's settings of `method`, with this project's choices where it is silent.
