@@ -109,8 +109,14 @@ pub fn plan(name: &str, scale: &Scale) -> Result<ExperimentPlan> {
                     ),
                     method_plan(
                         Method::OnNac,
-                        "on-NAC (best run)",
+                        "on-NAC, beta = 0.9 (best run)",
                         (Some(7), Some(145.7)),
+                        FigureRun::Best,
+                    ),
+                    method_plan(
+                        Method::OnNacUnbiased,
+                        "on-NAC, beta = 0 (best run)",
+                        (None, None),
                         FigureRun::Best,
                     ),
                 ],

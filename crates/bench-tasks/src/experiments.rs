@@ -25,8 +25,12 @@ use crate::{CrankConfig, CrankTask, TaskError};
 pub enum Method {
     /// Table 1: off-NAC, sigma = 0, K = 10, K0 = 0.
     OffNac,
-    /// Table 1: on-NAC (Peters and Schaal 2008), LSTD-Q(lambda) with forgetting.
+    /// Table 1: on-NAC (Peters and Schaal 2008), LSTD-Q(lambda) with forgetting factor
+    /// beta = [`DEFAULT_BETA`] (tuned for on-NAC).
     OnNac,
+    /// Table 1, an extra row: on-NAC without forgetting (beta = 0), the unbiased form that
+    /// uses the current episode only.
+    OnNacUnbiased,
     /// Table 2: off-NAC_0, sigma = 0, from theta0 ~ U[39, 41]^4.
     OffNac0,
     /// Table 2: off-NAC_2, sigma = 2 / (1 + n / 100), from theta0 ~ U[39, 41]^4.
@@ -39,9 +43,10 @@ pub enum Method {
 
 impl Method {
     /// Every method.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::OffNac,
         Method::OnNac,
+        Method::OnNacUnbiased,
         Method::OffNac0,
         Method::OffNac2,
         Method::Hierarchical,
@@ -53,6 +58,7 @@ impl Method {
         match self {
             Method::OffNac => "off-nac",
             Method::OnNac => "on-nac",
+            Method::OnNacUnbiased => "on-nac-beta0",
             Method::OffNac0 => "off-nac0",
             Method::OffNac2 => "off-nac2",
             Method::Hierarchical => "hierarchical",
@@ -202,7 +208,7 @@ impl MethodSettings {
                 CrankConfig::default(),
                 Learner::OffNac(off),
             ),
-            Method::OnNac => base(
+            Method::OnNac | Method::OnNacUnbiased => base(
                 PolicyForm::Flat4,
                 table1_theta,
                 CrankConfig::default(),
@@ -213,7 +219,11 @@ impl MethodSettings {
                     gamma: DEFAULT_GAMMA,
                     lambda: 0.999,
                     delta: DEFAULT_DELTA,
-                    forgetting: DEFAULT_BETA,
+                    forgetting: if method == Method::OnNac {
+                        DEFAULT_BETA
+                    } else {
+                        0.0
+                    },
                     max_steps: 3000,
                     ..OnNacConfig::default()
                 }),
