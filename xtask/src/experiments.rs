@@ -21,7 +21,7 @@ pub enum FigureRun {
 }
 
 /// How large a reproduction is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Scale {
     /// The quick form.
     pub quick: bool,
@@ -29,6 +29,35 @@ pub struct Scale {
     pub runs: Option<usize>,
     /// Episodes per run, overriding the default.
     pub episodes: Option<usize>,
+    /// Overrides of the learning constants, for every method.
+    pub overrides: Overrides,
+}
+
+/// Learning constants that replace the defaults of every method (for sensitivity studies).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Overrides {
+    /// The step size alpha.
+    pub alpha: Option<f64>,
+    /// The discount gamma.
+    pub gamma: Option<f64>,
+    /// The regulariser delta.
+    pub delta: Option<f64>,
+}
+
+impl Overrides {
+    /// Applies the overrides to `settings`.
+    pub fn apply(&self, mut settings: MethodSettings) -> MethodSettings {
+        if let Some(a) = self.alpha {
+            settings = settings.with_alpha(a);
+        }
+        if let Some(g) = self.gamma {
+            settings = settings.with_gamma(g);
+        }
+        if let Some(d) = self.delta {
+            settings = settings.with_delta(d);
+        }
+        settings
+    }
 }
 
 /// One method of an experiment.
@@ -187,6 +216,9 @@ pub fn plan(name: &str, scale: &Scale) -> Result<ExperimentPlan> {
     p.runs = scale.runs.unwrap_or(runs);
     p.episodes = scale.episodes.unwrap_or(episodes);
     p.quick = scale.quick;
+    for m in &mut p.methods {
+        m.settings = scale.overrides.apply(m.settings.clone());
+    }
     if p.runs == 0 || p.episodes == 0 {
         bail!("--runs and --episodes must be at least 1");
     }
@@ -242,6 +274,7 @@ pub fn episode_rows(episodes: &[EpisodeSummary]) -> Vec<EpisodeRow> {
                 layer: e.layer,
                 eta_norm: e.eta_norm,
                 effective_trajectories: e.effective_trajectories,
+                failed_iterations: e.failed_iterations,
                 theta: e.theta.clone(),
                 leaf_theta: e.leaf_theta.clone(),
                 seconds: e.seconds,
@@ -318,6 +351,7 @@ pub fn recorded_quick(dir: &Path, experiment: &str) -> Result<bool> {
             quick: false,
             runs: None,
             episodes: None,
+            overrides: Overrides::default(),
         },
     )?;
     for m in &plan.methods {

@@ -69,6 +69,15 @@ struct RunArgs {
     /// Run only share I of N of the runs (for a cluster job array), e.g. 2/4.
     #[arg(long)]
     shard: Option<Shard>,
+    /// Replace every method's step size alpha (use a separate --out).
+    #[arg(long)]
+    alpha: Option<f64>,
+    /// Replace every method's discount gamma (use a separate --out).
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Replace every method's regulariser delta (use a separate --out).
+    #[arg(long)]
+    delta: Option<f64>,
 }
 
 #[derive(Subcommand)]
@@ -126,6 +135,11 @@ fn scale_of(args: &RunArgs) -> Scale {
         quick: args.quick,
         runs: args.runs,
         episodes: args.episodes,
+        overrides: experiments::Overrides {
+            alpha: args.alpha,
+            gamma: args.gamma,
+            delta: args.delta,
+        },
     }
 }
 
@@ -288,6 +302,7 @@ fn report(dir: &Path, seed: u64) -> Result<()> {
                 quick,
                 runs: None,
                 episodes: None,
+                overrides: experiments::Overrides::default(),
             },
         )?;
         let s = summary::write_summary(dir, &plan, quick, seed)?;

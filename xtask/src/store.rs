@@ -36,6 +36,10 @@ pub struct EpisodeRow {
     pub eta_norm: Option<f64>,
     /// Effective number of stored trajectories (Kish) of the last iteration.
     pub effective_trajectories: Option<f64>,
+    /// Policy-improvement iterations of this episode whose critic failed (singular or
+    /// ill-conditioned A); their update was skipped.
+    #[serde(default)]
+    pub failed_iterations: usize,
     /// The policy parameters after the episode (for the hierarchical policy: the tree's
     /// parameters, layer by layer).
     pub theta: Vec<f64>,
@@ -144,6 +148,7 @@ pub fn episodes_csv(record: &RunRecord) -> Result<Vec<u8>> {
         "layer",
         "eta_norm",
         "effective_trajectories",
+        "failed_iterations",
         "seconds",
     ]
     .iter()
@@ -167,6 +172,7 @@ pub fn episodes_csv(record: &RunRecord) -> Result<Vec<u8>> {
             e.layer.map_or(String::new(), |l| l.to_string()),
             opt(e.eta_norm),
             opt(e.effective_trajectories),
+            e.failed_iterations.to_string(),
             e.seconds.to_string(),
         ];
         row.extend(e.theta.iter().map(|x| x.to_string()));

@@ -291,6 +291,15 @@ impl MethodSettings {
         self
     }
 
+    /// Sets the regulariser delta.
+    pub fn with_delta(mut self, delta: f64) -> Self {
+        match &mut self.learner {
+            Learner::OffNac(c) => c.delta = delta,
+            Learner::OnNac(c) => c.delta = delta,
+        }
+        self
+    }
+
     /// The settings as name-value pairs, for the records.
     pub fn describe(&self) -> Vec<(String, String)> {
         let mut out = vec![
