@@ -11,9 +11,9 @@ use crate::store::{Shard, write_atomic};
 use crate::summary::summarise;
 
 /// The grid.
-pub const ALPHAS: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
+pub const ALPHAS: [f64; 4] = [2.0, 4.0, 8.0, 16.0];
 /// The grid.
-pub const GAMMAS: [f64; 3] = [0.95, 0.99, 0.999];
+pub const GAMMAS: [f64; 3] = [0.99, 0.999, 0.9999];
 
 /// The sweep as one plan: a method per (learner, alpha, gamma).
 pub fn sweep_plan(scale: &Scale) -> ExperimentPlan {
@@ -60,7 +60,7 @@ pub fn sweep(out: &Path, scale: &Scale, seed: u64, jobs: usize) -> Result<()> {
     );
     crate::run_plans(out, std::slice::from_ref(&plan), seed, jobs, Shard::ALL)?;
     let mut md = format!(
-        "# Sweep of alpha and gamma (Table 1's task){}\n\n{} runs per setting, {} episodes, master seed {seed}. Normalised steps of length alpha for both methods.\n\n| method | alpha | gamma | successful runs | runs with a pass | mean first pass |\n| --- | --- | --- | --- | --- | --- |\n",
+        "# Sweep of alpha and gamma (Table 1's task){}\n\n{} runs per setting, {} episodes, master seed {seed}. Normalised steps of length alpha for both methods; delta and beta at their defaults.\n\n| method | alpha | gamma | successful runs | runs with a pass | mean first pass |\n| --- | --- | --- | --- | --- | --- |\n",
         if scale.quick { " [quick]" } else { "" },
         plan.runs,
         plan.episodes
