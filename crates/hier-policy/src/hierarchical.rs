@@ -77,6 +77,55 @@ impl HierarchicalCpgPolicy {
     }
 }
 
+impl HierarchicalCpgPolicy {
+    /// The compatible features of one whole layer n for a trajectory, without the full tree
+    /// per step: Psi^0 = sum_l Theta_l Psi^N_l (eq. 31) with Theta from eq. 32, and each layer-n
+    /// node output Psi^n_i = sum over its leaves l of w_l Psi^N_l, where w_l is the product of
+    /// the parameters between leaf l and layer n (eq. 23 unrolled). Both sets of weights are
+    /// computed once per theta; per step the cost is two passes over the 32 leaves.
+    fn layer_features_batch(
+        &self,
+        theta: &[f64],
+        ancestors: &[f64; PARAMETERS],
+        n: usize,
+        encodings: &[f64],
+        actions: &[usize],
+        features: &mut [f64],
+        log_probabilities: &mut [f64],
+    ) {
+        let height = self.tree.height();
+        let coefficients = self.coefficients(theta);
+        let mut below = [1.0; LEAVES];
+        for layer in n + 1..=height {
+            let base = self.tree.parameter_index(layer, 1);
+            for (l, w) in below.iter_mut().enumerate() {
+                *w *= theta[base + (l >> (height - layer))];
+            }
+        }
+        let layer = self.tree.layer_range(n);
+        let m = layer.len();
+        let width = LEAVES / m;
+        let e = 1 + LEAVES;
+        for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
+            let encoding = &encodings[t * e..(t + 1) * e];
+            let leaves = &encoding[1..];
+            let logit = Self::logit(&coefficients, encoding);
+            let scale = bernoulli_score(logit, action) * encoding[0];
+            let row = &mut features[t * m..(t + 1) * m];
+            for (i, (slot, j)) in row.iter_mut().zip(layer.clone()).enumerate() {
+                let span = i * width..(i + 1) * width;
+                let node: f64 = below[span.clone()]
+                    .iter()
+                    .zip(&leaves[span])
+                    .map(|(w, x)| w * x)
+                    .sum();
+                *slot = scale * ancestors[j] * node;
+            }
+            *out = bernoulli_log_probability(logit, action);
+        }
+    }
+}
+
 impl Policy for HierarchicalCpgPolicy {
     type Observation = CpgObservation;
 
@@ -166,6 +215,18 @@ impl Policy for HierarchicalCpgPolicy {
         self.tree.ancestor_products(theta, &mut ancestors);
         let e = 1 + LEAVES;
         let m = block.len();
+        if let Some(n) = self.tree.layer_of(&block) {
+            self.layer_features_batch(
+                theta,
+                &ancestors,
+                n,
+                encodings,
+                actions,
+                features,
+                log_probabilities,
+            );
+            return;
+        }
         let mut nodes = [0.0; NODES];
         for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
             let encoding = &encodings[t * e..(t + 1) * e];
@@ -195,6 +256,64 @@ mod tests {
             lambda: rng.random_range(0.0..std::f64::consts::TAU),
             d: rng.random_range(0.0..1.2),
             nu: rng.random_range(0.0..std::f64::consts::TAU),
+        }
+    }
+
+    /// The batch path (one whole layer, without the full tree per step) equals the
+    /// per-step compatible features, for every layer and for a block that is not a layer.
+    #[test]
+    fn batch_features_equal_per_step_features() {
+        let policy = HierarchicalCpgPolicy::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(29);
+        let theta: Vec<f64> = (0..62).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let steps = 40;
+        let e = policy.encoding_dim();
+        let mut encodings = vec![0.0; steps * e];
+        let mut actions = vec![0; steps];
+        for t in 0..steps {
+            policy.encode(
+                &random_observation(&mut rng),
+                &mut encodings[t * e..(t + 1) * e],
+            );
+            actions[t] = usize::from(rng.random_bool(0.5));
+        }
+        let blocks: Vec<Range<usize>> = (1..=5)
+            .map(|n| policy.tree().layer_range(n))
+            .chain(std::iter::once(3..11))
+            .collect();
+        for block in blocks {
+            let m = block.len();
+            let mut batch = vec![0.0; steps * m];
+            let mut batch_log = vec![0.0; steps];
+            policy.compatible_features_batch(
+                &theta,
+                &encodings,
+                &actions,
+                block.clone(),
+                &mut batch,
+                &mut batch_log,
+            );
+            for t in 0..steps {
+                let mut single = vec![0.0; m];
+                let log = policy.compatible_features(
+                    &theta,
+                    &encodings[t * e..(t + 1) * e],
+                    actions[t],
+                    block.clone(),
+                    &mut single,
+                );
+                assert!(
+                    (log - batch_log[t]).abs() <= 1e-12 * (1.0 + log.abs()),
+                    "block {block:?} step {t}"
+                );
+                for i in 0..m {
+                    let (a, b) = (batch[t * m + i], single[i]);
+                    assert!(
+                        (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                        "block {block:?} step {t} feature {i}: {a} vs {b}"
+                    );
+                }
+            }
         }
     }
 
@@ -257,8 +376,11 @@ mod tests {
             );
             for t in 0..t_len {
                 assert!((lp[t] - log_p[t]).abs() < 1e-12 && (lp[t] - log_p2[t]).abs() < 1e-10);
+                // A whole layer takes the two-pass path, which sums in another order than
+                // the full tree: equal to rounding.
                 for (i, j) in block.clone().enumerate() {
-                    assert_eq!(layer[t * m + i], full[t * 62 + j]);
+                    let (a, b) = (layer[t * m + i], full[t * 62 + j]);
+                    assert!((a - b).abs() <= 1e-12 * b.abs() + 1e-300, "{a} vs {b}");
                 }
                 // The section 4.3 formula: (a - p) psi^n_i cos(Lambda - 1.5).
                 let encoding = &encodings[t * 33..(t + 1) * 33];
