@@ -65,7 +65,30 @@ pub(crate) fn bernoulli_log_probability(logit: f64, action: usize) -> f64 {
     }
 }
 
-/// d log Bi(1, p)(a) / d u = a - p.
+/// (d log Bi(1, p)(a) / d u, log Bi(1, p)(a)) = (a - p, log p or log(1 - p)) with one
+/// exponential: bit for bit the values of [`bernoulli_score`] and
+/// [`bernoulli_log_probability`], which use two.
+pub(crate) fn bernoulli_score_and_log_probability(logit: f64, action: usize) -> (f64, f64) {
+    // e = exp(-|u|); p = 1 / (1 + e) for u >= 0 and e / (1 + e) for u < 0, as `logistic`;
+    // softplus(-u) and softplus(u) as `softplus` computes them.
+    let (p, softplus_minus, softplus_plus) = if logit >= 0.0 {
+        let e = (-logit).exp();
+        let l = e.ln_1p();
+        (1.0 / (1.0 + e), l, logit + l)
+    } else {
+        let e = logit.exp();
+        let l = e.ln_1p();
+        (e / (1.0 + e), -logit + l, l)
+    };
+    if action == IMPULSE {
+        (1.0 - p, -softplus_minus)
+    } else {
+        (-p, -softplus_plus)
+    }
+}
+
+/// d log Bi(1, p)(a) / d u = a - p (the reference for the combined function).
+#[cfg(test)]
 pub(crate) fn bernoulli_score(logit: f64, action: usize) -> f64 {
     let a = if action == IMPULSE { 1.0 } else { 0.0 };
     a - logistic(logit)
@@ -202,14 +225,15 @@ impl Policy for FlatCpgPolicy {
     ) -> f64 {
         let cos_phase = encoding[0];
         let logit = cos_phase * dot(theta, &encoding[1..]) - LOGIT_BIAS;
-        let scale = bernoulli_score(logit, action) * cos_phase;
+        let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
+        let scale = score * cos_phase;
         for (out, x) in features
             .iter_mut()
             .zip(&encoding[1 + block.start..1 + block.end])
         {
             *out = scale * x;
         }
-        bernoulli_log_probability(logit, action)
+        log_probability
     }
 
     fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
@@ -229,6 +253,27 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn combined_score_and_log_probability_are_bit_identical() {
+        let mut logits: Vec<f64> = (-4000..=4000).map(|k| k as f64 * 0.01).collect();
+        logits.extend([0.0, -0.0, -745.0, 745.0, -1e-300, 1e-300, f64::MIN_POSITIVE]);
+        for u in logits {
+            for a in [IMPULSE, NO_IMPULSE] {
+                let (score, log_p) = bernoulli_score_and_log_probability(u, a);
+                assert_eq!(
+                    score.to_bits(),
+                    bernoulli_score(u, a).to_bits(),
+                    "score at {u}, {a}"
+                );
+                assert_eq!(
+                    log_p.to_bits(),
+                    bernoulli_log_probability(u, a).to_bits(),
+                    "log p at {u}, {a}"
+                );
+            }
+        }
+    }
     use crate::gaussians::eight_basis;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

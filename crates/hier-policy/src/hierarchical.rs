@@ -9,7 +9,7 @@ use rand::Rng;
 use crate::BinaryTree;
 use crate::cpg::{
     CpgObservation, IMPULSE, LOGIT_BIAS, NO_IMPULSE, PHASE_OFFSET, bernoulli_log_probability,
-    bernoulli_score,
+    bernoulli_score_and_log_probability,
 };
 use crate::gaussians::{LEAVES, leaf_basis};
 
@@ -110,7 +110,8 @@ impl HierarchicalCpgPolicy {
             let encoding = &encodings[t * e..(t + 1) * e];
             let leaves = &encoding[1..];
             let logit = Self::logit(&coefficients, encoding);
-            let scale = bernoulli_score(logit, action) * encoding[0];
+            let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
+            let scale = score * encoding[0];
             let row = &mut features[t * m..(t + 1) * m];
             for (i, (slot, j)) in row.iter_mut().zip(layer.clone()).enumerate() {
                 let span = i * width..(i + 1) * width;
@@ -121,7 +122,7 @@ impl HierarchicalCpgPolicy {
                     .sum();
                 *slot = scale * ancestors[j] * node;
             }
-            *out = bernoulli_log_probability(logit, action);
+            *out = log_probability;
         }
     }
 }
@@ -233,12 +234,13 @@ impl Policy for HierarchicalCpgPolicy {
             self.tree.node_outputs(theta, &encoding[1..], &mut nodes);
             let cos_phase = encoding[0];
             let logit = cos_phase * nodes[0] - LOGIT_BIAS;
-            let scale = bernoulli_score(logit, action) * cos_phase;
+            let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
+            let scale = score * cos_phase;
             let row = &mut features[t * m..(t + 1) * m];
             for (slot, j) in row.iter_mut().zip(block.clone()) {
                 *slot = scale * ancestors[j] * nodes[j + 1];
             }
-            *out = bernoulli_log_probability(logit, action);
+            *out = log_probability;
         }
     }
 }
