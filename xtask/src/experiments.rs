@@ -156,7 +156,7 @@ pub fn plan(name: &str, scale: &Scale) -> Result<ExperimentPlan> {
         ),
         "table2" => (
             (10, 500),
-            (3, 100),
+            (3, 200),
             ExperimentPlan {
                 name: "table2",
                 title: "off-NAC_0 against off-NAC_2 from theta0 ~ U[39,41]^4 (section 4.2, Table 2)",
