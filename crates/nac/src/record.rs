@@ -33,7 +33,7 @@ pub struct NaturalGradient {
 pub struct Iteration {
     /// The estimate.
     pub gradient: NaturalGradient,
-    /// The factor f of the step theta[block] <- theta[block] + f eta (alpha, or
+    /// The factor f of the step `theta[block] <- theta[block] + f eta` (alpha, or
     /// alpha / |eta| for the normalised step).
     pub step_factor: f64,
 }
