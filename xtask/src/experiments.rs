@@ -296,38 +296,16 @@ pub fn run_one(
         .iter()
         .find(|m| m.name == method)
         .with_context(|| format!("no method {method} in {}", plan.name))?;
-    run_settings(
-        plan.name,
-        method,
-        &m.settings,
-        run,
-        seed,
-        plan.episodes,
-        plan.quick,
-        tick,
-    )
-}
-
-/// Runs `settings` and returns the record.
-pub fn run_settings(
-    experiment: &str,
-    method: &str,
-    settings: &MethodSettings,
-    run: usize,
-    seed: u64,
-    episodes: usize,
-    quick: bool,
-    tick: &(dyn Fn() + Sync),
-) -> Result<RunRecord> {
+    let (settings, episodes) = (&m.settings, plan.episodes);
     let clock = std::time::Instant::now();
     let outcome = ex::run(settings, seed, episodes, &mut |_| tick())?;
     Ok(RunRecord {
-        experiment: experiment.to_string(),
+        experiment: plan.name.to_string(),
         method: method.to_string(),
         run,
         seed,
         settings: {
-            let mut s = settings_json(settings, quick, episodes);
+            let mut s = settings_json(settings, plan.quick, episodes);
             s["theta0"] = json!(outcome.theta0);
             s
         },
@@ -365,6 +343,3 @@ pub fn recorded_quick(dir: &Path, experiment: &str) -> Result<bool> {
     }
     Ok(false)
 }
-
-pub use crate::pictures::best_policy_pictures;
-pub use crate::sweep::sweep;

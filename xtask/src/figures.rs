@@ -8,8 +8,6 @@ use crate::experiments::{ExperimentPlan, FigureRun};
 use crate::plots::{PALETTE, Panel, Series, draw_panels};
 use crate::store::{RunRecord, load_runs};
 
-pub use crate::experiments::best_policy_pictures;
-
 /// Picks the run a figure shows: the best (earliest first pass) or a typical one (the median
 /// first pass among runs with a pass; without any pass, the median final reward).
 pub fn pick_run(runs: &[RunRecord], which: FigureRun) -> Option<&RunRecord> {

@@ -124,7 +124,7 @@ fn main() -> Result<()> {
         Command::Reproduce { which, args } => reproduce(which, &args),
         Command::Report { dir, seed } => report(&dir, seed),
         Command::Sweep { args } => {
-            experiments::sweep(&args.out, &scale_of(&args), args.seed, jobs_of(&args))
+            sweep::sweep(&args.out, &scale_of(&args), args.seed, jobs_of(&args))
         }
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
     }
@@ -183,7 +183,7 @@ fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
         print_summary(&s);
     }
     if matches!(which, Which::Figures | Which::All) && shard == Shard::ALL {
-        figures::best_policy_pictures(&args.out, &plans[0])?;
+        pictures::best_policy_pictures(&args.out, &plans[0])?;
     }
     println!(
         "done in {:.1} s; results in {}",

@@ -104,7 +104,8 @@ fn tiny_reproduction_writes_resumes_and_ignores_jobs() {
         }
     }
 
-    // `report` merges what is there.
+    // `report` merges what is there: it writes the summary anew.
+    std::fs::remove_file(one.join("table1/summary.md")).unwrap();
     xtask(&["report", one.to_str().unwrap(), "--seed", "11"]);
     assert!(one.join("table1/summary.md").is_file());
 }

@@ -12,7 +12,7 @@ use std::time::Instant;
 use hier_policy::{CpgObservation, FlatCpgPolicy, HierarchicalCpgPolicy, LayerRelease};
 use nac::{
     EpisodeRecord, Exploration, NacError, OffNac, OffNacConfig, OnNac, OnNacConfig, Policy,
-    StartWeights, StepSize,
+    StartWeights, StepSize, Trajectory,
 };
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -518,6 +518,34 @@ enum Driver<P: Policy> {
     On(Box<OnNac<P>>),
 }
 
+impl<P: Policy<Observation = CpgObservation>> Driver<P> {
+    fn run_episode(
+        &mut self,
+        env: &mut CrankEnvironment,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<EpisodeRecord, NacError> {
+        match self {
+            Driver::Off(learner) => learner.run_episode(env, rng),
+            Driver::On(learner) => learner.run_episode(env, rng),
+        }
+    }
+
+    fn theta(&self) -> &[f64] {
+        match self {
+            Driver::Off(learner) => learner.theta(),
+            Driver::On(learner) => learner.theta(),
+        }
+    }
+
+    /// The trajectory of the last episode.
+    fn newest(&self) -> Option<&Trajectory> {
+        match self {
+            Driver::Off(learner) => learner.store().get(1),
+            Driver::On(learner) => Some(learner.last_trajectory()),
+        }
+    }
+}
+
 fn run_with<P>(
     policy: P,
     settings: &MethodSettings,
@@ -532,11 +560,11 @@ where
     let (mut theta_rng, task_seed, mut rng, eval_seed, mut eval_rng) = derive_seeds(seed);
     let theta0 = initial_theta(settings.policy, settings.initial, &mut theta_rng);
     let mut env = CrankEnvironment::new(CrankTask::new(settings.task.clone(), task_seed)?);
+    let tree = HierarchicalCpgPolicy::new().tree();
     let mut driver = match &settings.learner {
         Learner::OffNac(c) => {
             let mut learner = OffNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
             if let Some((mu, sigma_h)) = &settings.release {
-                let tree = HierarchicalCpgPolicy::new().tree();
                 let release =
                     LayerRelease::new(tree, c.initial_trajectories, mu.clone(), *sigma_h)?;
                 learner = learner.with_block_schedule(Box::new(release));
@@ -549,30 +577,19 @@ where
             c.validate()?,
         )?)),
     };
-    let tree = HierarchicalCpgPolicy::new().tree();
     let mut out = Vec::with_capacity(episodes);
     let mut first_pass = None;
     for l in 0..episodes {
         let clock = Instant::now();
-        let result = match &mut driver {
-            Driver::Off(learner) => learner.run_episode(&mut env, &mut rng),
-            Driver::On(learner) => learner.run_episode(&mut env, &mut rng),
-        };
-        let summary = match result {
+        let summary = match driver.run_episode(&mut env, &mut rng) {
             Ok(record) => summarise(&record, &leaf_theta, settings, &tree, clock),
             Err(NacError::Critic { .. }) => {
                 // The trajectory was collected and stored; only the update failed. Record the
                 // episode from the stored trajectory and go on.
-                let (theta, newest) = match &driver {
-                    Driver::Off(learner) => {
-                        (learner.theta().to_vec(), learner.store().get(1).cloned())
-                    }
-                    Driver::On(learner) => (
-                        learner.theta().to_vec(),
-                        Some(learner.last_trajectory().clone()),
-                    ),
-                };
-                let t = newest.expect("a failed critic follows a stored trajectory");
+                let theta = driver.theta();
+                let t = driver
+                    .newest()
+                    .expect("a failed critic follows a stored trajectory");
                 EpisodeSummary {
                     episode: l,
                     steps: t.len(),
@@ -581,8 +598,8 @@ where
                     contacts: t.collisions(),
                     passes: t.successes(),
                     sigma: t.sigma(),
-                    leaf_theta: leaf_theta(&theta),
-                    theta,
+                    leaf_theta: leaf_theta(theta),
+                    theta: theta.to_vec(),
                     layer: None,
                     eta_norm: None,
                     effective_trajectories: None,
@@ -598,13 +615,9 @@ where
         on_episode(&summary);
         out.push(summary);
     }
-    let theta = match &driver {
-        Driver::Off(learner) => learner.theta().to_vec(),
-        Driver::On(learner) => learner.theta().to_vec(),
-    };
     let evaluation = evaluate(
         &policy,
-        &theta,
+        driver.theta(),
         &settings.task,
         eval_seed,
         settings.passes_for_success,

@@ -151,7 +151,9 @@ fn check_vector(what: &'static str, q: usize, x: &[f64]) -> Result<(), LstdError
 pub struct RecursiveLstdq {
     params: LstdParams,
     inverse: RecursiveInverse,
+    /// B^{-1} and b before the trajectory being added, restored if it fails.
     backup: Vec<f64>,
+    b_backup: Vec<f64>,
     b: Vec<f64>,
     scratch: TraceScratch,
     trajectories: usize,
@@ -165,6 +167,7 @@ impl RecursiveLstdq {
             params,
             inverse,
             backup: vec![0.0; dim * dim],
+            b_backup: vec![0.0; dim],
             b: vec![0.0; dim],
             scratch: TraceScratch::new(dim),
             trajectories: 0,
@@ -217,7 +220,7 @@ impl RecursiveLstdq {
         check_trace_bound(source, &self.params, self.trajectories)?;
         self.backup.copy_from_slice(self.inverse.inverse());
         let updates_before = self.inverse.updates;
-        let b_before = self.b.clone();
+        self.b_backup.copy_from_slice(&self.b);
         let mut failure = None;
         let Self {
             params,
@@ -242,7 +245,7 @@ impl RecursiveLstdq {
         if let Some(e) = failure {
             self.inverse.inverse.copy_from_slice(&self.backup);
             self.inverse.updates = updates_before;
-            self.b = b_before;
+            self.b.copy_from_slice(&self.b_backup);
             return Err(e);
         }
         self.trajectories += 1;

@@ -206,8 +206,13 @@ fn check_finite(
     }
 }
 
+/// The first entry that is negative or not finite: rho and g must both be finite and >= 0.
+fn first_invalid_weight(values: &[f64]) -> Option<usize> {
+    values.iter().position(|v| !(v.is_finite() && *v >= 0.0))
+}
+
 fn check_rho(trajectory: usize, rho: &[f64]) -> Result<(), LstdError> {
-    match rho.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    match first_invalid_weight(rho) {
         None => Ok(()),
         Some(step) => Err(LstdError::InvalidRho {
             trajectory,
@@ -217,8 +222,15 @@ fn check_rho(trajectory: usize, rho: &[f64]) -> Result<(), LstdError> {
     }
 }
 
-fn check_start_weights(trajectory: usize, g: &[f64]) -> Result<(), LstdError> {
-    match g.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+/// Checks optional start weights g_0 .. g_{T-1}: length T, finite and >= 0.
+fn check_start_weights(
+    trajectory: usize,
+    g: Option<&[f64]>,
+    t_len: usize,
+) -> Result<(), LstdError> {
+    let Some(g) = g else { return Ok(()) };
+    check_len(trajectory, "start weights", t_len, g.len())?;
+    match first_invalid_weight(g) {
         None => Ok(()),
         Some(step) => Err(LstdError::InvalidStartWeight {
             trajectory,
@@ -259,10 +271,7 @@ impl<'a> QTrajectory<'a> {
             }
             check_rho(trajectory, rho)?;
         }
-        if let Some(g) = self.start_weights {
-            check_len(trajectory, "start weights", t_len, g.len())?;
-            check_start_weights(trajectory, g)?;
-        }
+        check_start_weights(trajectory, self.start_weights, t_len)?;
         Ok(ValidQ(*self))
     }
 }
@@ -306,10 +315,7 @@ impl<'a> AdvantageTrajectory<'a> {
             check_len(trajectory, "rho", t_len, rho.len())?;
             check_rho(trajectory, rho)?;
         }
-        if let Some(g) = self.start_weights {
-            check_len(trajectory, "start weights", t_len, g.len())?;
-            check_start_weights(trajectory, g)?;
-        }
+        check_start_weights(trajectory, self.start_weights, t_len)?;
         Ok(ValidAdvantage(*self))
     }
 }
@@ -318,8 +324,18 @@ fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
-fn default_start_weight(t: usize) -> f64 {
-    if t == 0 { 1.0 } else { 0.0 }
+/// rho_t, 1 when no ratios were given (on-policy).
+fn rho_at(rho: Option<&[f64]>, t: usize) -> f64 {
+    rho.map_or(1.0, |r| r[t])
+}
+
+/// g_t, with g_0 = 1 and g_t = 0 after when no start weights were given.
+fn start_weight_at(g: Option<&[f64]>, t: usize) -> f64 {
+    match g {
+        Some(g) => g[t],
+        None if t == 0 => 1.0,
+        None => 0.0,
+    }
 }
 
 impl SampleSource for ValidQ<'_> {
@@ -327,12 +343,10 @@ impl SampleSource for ValidQ<'_> {
         self.0.rewards.len()
     }
     fn rho(&self, t: usize) -> f64 {
-        self.0.rho.map_or(1.0, |r| r[t])
+        rho_at(self.0.rho, t)
     }
     fn start_weight(&self, t: usize) -> f64 {
-        self.0
-            .start_weights
-            .map_or_else(|| default_start_weight(t), |g| g[t])
+        start_weight_at(self.0.start_weights, t)
     }
     fn reward(&self, t: usize) -> f64 {
         self.0.rewards[t]
@@ -350,7 +364,7 @@ impl SampleSource for ValidQ<'_> {
             return;
         }
         let next = &self.0.features[(t + 1) * q..(t + 2) * q];
-        let scale = gamma * self.0.rho.map_or(1.0, |r| r[t + 1]);
+        let scale = gamma * rho_at(self.0.rho, t + 1);
         for ((o, a), b) in out.iter_mut().zip(now).zip(next) {
             *o = a - scale * b;
         }
@@ -366,12 +380,10 @@ impl SampleSource for ValidAdvantage<'_> {
         self.0.rewards.len()
     }
     fn rho(&self, t: usize) -> f64 {
-        self.0.rho.map_or(1.0, |r| r[t])
+        rho_at(self.0.rho, t)
     }
     fn start_weight(&self, t: usize) -> f64 {
-        self.0
-            .start_weights
-            .map_or_else(|| default_start_weight(t), |g| g[t])
+        start_weight_at(self.0.start_weights, t)
     }
     fn reward(&self, t: usize) -> f64 {
         self.0.rewards[t]
