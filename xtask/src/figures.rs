@@ -4,18 +4,20 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use crate::experiments::{ExperimentPlan, FigureRun};
+use bench_tasks::experiments::{FigureRun, PolicyForm};
+
+use crate::experiments::ExperimentPlan;
 use crate::plots::{PALETTE, Panel, Series, draw_panels};
-use crate::store::{RunRecord, load_runs};
+use crate::store::{RunRecord, average_reward, episodes_since_contact, leaf_theta, load_runs};
 
 /// Picks the run a figure shows: the best (earliest first pass) or a typical one (the median
 /// first pass among runs with a pass; without any pass, the median final reward).
 pub fn pick_run(runs: &[RunRecord], which: FigureRun) -> Option<&RunRecord> {
     let mut with_pass: Vec<&RunRecord> = runs
         .iter()
-        .filter(|r| r.first_pass_episode.is_some())
+        .filter(|r| r.outcome.first_pass.is_some())
         .collect();
-    with_pass.sort_by_key(|r| (r.first_pass_episode, r.run));
+    with_pass.sort_by_key(|r| (r.outcome.first_pass, r.run));
     if !with_pass.is_empty() {
         return Some(match which {
             FigureRun::Best => with_pass[0],
@@ -24,9 +26,10 @@ pub fn pick_run(runs: &[RunRecord], which: FigureRun) -> Option<&RunRecord> {
     }
     let mut all: Vec<&RunRecord> = runs.iter().collect();
     let final_reward = |r: &RunRecord| {
-        r.episodes
+        r.outcome
+            .episodes
             .last()
-            .map_or(f64::NEG_INFINITY, |e| e.average_reward)
+            .map_or(f64::NEG_INFINITY, average_reward)
     };
     all.sort_by(|a, b| final_reward(b).total_cmp(&final_reward(a)));
     match which {
@@ -42,9 +45,10 @@ fn reward_series(runs: &[RunRecord], chosen: &RunRecord, color: usize) -> Vec<Se
         .map(|r| Series {
             label: String::new(),
             points: r
+                .outcome
                 .episodes
                 .iter()
-                .map(|e| (e.episode as f64, e.average_reward))
+                .map(|e| (e.episode as f64, average_reward(e)))
                 .collect(),
             color: PALETTE[7],
             markers: vec![],
@@ -54,23 +58,41 @@ fn reward_series(runs: &[RunRecord], chosen: &RunRecord, color: usize) -> Vec<Se
     out.push(Series {
         label: format!("run {} (circles: passes)", chosen.run),
         points: chosen
+            .outcome
             .episodes
             .iter()
-            .map(|e| (e.episode as f64, e.average_reward))
+            .map(|e| (e.episode as f64, average_reward(e)))
             .collect(),
         color: PALETTE[color],
         markers: chosen
+            .outcome
             .episodes
             .iter()
-            .filter(|e| e.passes > 0)
-            .map(|e| (e.episode as f64, e.average_reward))
+            .filter(|e| e.successes > 0)
+            .map(|e| (e.episode as f64, average_reward(e)))
             .collect(),
         thin: false,
     });
     out
 }
 
-fn parameter_series(chosen: &RunRecord, range: std::ops::Range<usize>, leaf: bool) -> Vec<Series> {
+/// Series of theta_i (or, with `leaf`, of the tree's leaf coefficients Theta_i) over episodes.
+fn parameter_series(
+    chosen: &RunRecord,
+    policy: PolicyForm,
+    range: std::ops::Range<usize>,
+    leaf: bool,
+) -> Vec<Series> {
+    let leaves: Vec<Vec<f64>> = if leaf {
+        chosen
+            .outcome
+            .episodes
+            .iter()
+            .map(|e| leaf_theta(policy, &e.theta))
+            .collect()
+    } else {
+        Vec::new()
+    };
     range
         .clone()
         .map(|i| Series {
@@ -80,11 +102,13 @@ fn parameter_series(chosen: &RunRecord, range: std::ops::Range<usize>, leaf: boo
                 String::new()
             },
             points: chosen
+                .outcome
                 .episodes
                 .iter()
-                .map(|e| {
+                .enumerate()
+                .map(|(k, e)| {
                     let v = if leaf {
-                        e.leaf_theta.get(i)
+                        leaves[k].get(i)
                     } else {
                         e.theta.get(i)
                     };
@@ -99,20 +123,22 @@ fn parameter_series(chosen: &RunRecord, range: std::ops::Range<usize>, leaf: boo
 }
 
 fn since_contact_series(chosen: &RunRecord, color: usize) -> Vec<Series> {
+    let episodes = &chosen.outcome.episodes;
+    let points: Vec<(f64, f64)> = episodes
+        .iter()
+        .zip(episodes_since_contact(episodes))
+        .map(|(e, since)| (e.episode as f64, since as f64))
+        .collect();
     vec![Series {
         label: String::new(),
-        points: chosen
-            .episodes
+        markers: episodes
             .iter()
-            .map(|e| (e.episode as f64, e.episodes_since_contact as f64))
+            .zip(&points)
+            .filter(|(e, _)| e.successes > 0)
+            .map(|(_, p)| *p)
             .collect(),
+        points,
         color: PALETTE[color],
-        markers: chosen
-            .episodes
-            .iter()
-            .filter(|e| e.passes > 0)
-            .map(|e| (e.episode as f64, e.episodes_since_contact as f64))
-            .collect(),
         thin: false,
     }]
 }
@@ -136,8 +162,10 @@ pub fn learning_curves(out: &Path, plan: &ExperimentPlan) -> Result<()> {
             y_label: "average reward".into(),
             series: reward_series(&runs, chosen, k),
         }];
-        let dim = chosen.episodes.first().map_or(0, |e| e.theta.len());
-        let leaves = chosen.episodes.first().map_or(0, |e| e.leaf_theta.len());
+        let policy = m.settings.policy;
+        let first = chosen.outcome.episodes.first();
+        let dim = first.map_or(0, |e| e.theta.len());
+        let leaves = first.map_or(0, |e| leaf_theta(policy, &e.theta).len());
         panels.push(Panel {
             title: format!(
                 "(b) episodes since the last wall contact, run {} (circles: passes)",
@@ -150,7 +178,7 @@ pub fn learning_curves(out: &Path, plan: &ExperimentPlan) -> Result<()> {
             panels.push(Panel {
                 title: "(c) effective leaf coefficients Theta_1..32 (eq. 32)".into(),
                 y_label: "Theta".into(),
-                series: parameter_series(chosen, 0..leaves, true),
+                series: parameter_series(chosen, policy, 0..leaves, true),
             });
             let mut start = 0;
             let mut layer = 1;
@@ -159,7 +187,12 @@ pub fn learning_curves(out: &Path, plan: &ExperimentPlan) -> Result<()> {
                 panels.push(Panel {
                     title: format!("layer {layer}: theta^{layer} ({width} parameters)"),
                     y_label: format!("theta^{layer}"),
-                    series: parameter_series(chosen, start..(start + width).min(dim), false),
+                    series: parameter_series(
+                        chosen,
+                        policy,
+                        start..(start + width).min(dim),
+                        false,
+                    ),
                 });
                 start += width;
                 layer += 1;
@@ -168,7 +201,7 @@ pub fn learning_curves(out: &Path, plan: &ExperimentPlan) -> Result<()> {
             panels.push(Panel {
                 title: format!("(c) policy parameters theta, run {}", chosen.run),
                 y_label: "theta".into(),
-                series: parameter_series(chosen, 0..dim, false),
+                series: parameter_series(chosen, policy, 0..dim, false),
             });
         }
         let quick = if chosen
@@ -183,10 +216,10 @@ pub fn learning_curves(out: &Path, plan: &ExperimentPlan) -> Result<()> {
         };
         let stem = out
             .join(plan.name)
-            .join(format!("{}-{}", plan.figure, m.name));
+            .join(format!("{}-{}", plan.figure.0, m.name));
         draw_panels(
             &stem,
-            &format!("{}: {}{quick}", plan.figure_title, m.label),
+            &format!("{}: {}{quick}", plan.figure.1, m.label),
             "learning episode",
             &panels,
         )?;

@@ -18,6 +18,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
+use bench_tasks::experiments::{Experiment, PAPER_RUNS};
 use experiments::{ExperimentPlan, Scale};
 use store::Shard;
 
@@ -153,17 +154,20 @@ fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
     let started = Instant::now();
     let scale = scale_of(args);
     let shard = args.shard.unwrap_or(Shard::ALL);
-    let names: &[&str] = match which {
-        Which::Table1 => &["table1"],
-        Which::Table2 => &["table2"],
-        Which::Table4 => &["table4"],
-        Which::Figures => &["table1"],
-        Which::All => &["table1", "table2", "table4"],
+    let experiments: &[Experiment] = match which {
+        Which::Table1 | Which::Figures => &[Experiment::Table1],
+        Which::Table2 => &[Experiment::Table2],
+        Which::Table4 => &[Experiment::Table4],
+        Which::All => &Experiment::ALL,
     };
     let label = if scale.quick { "quick" } else { "full" };
     println!(
         "off-nac reproduction ({label}): {} into {} with {} jobs{}",
-        names.join(", "),
+        experiments
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(", "),
         args.out.display(),
         jobs_of(args),
         if shard == Shard::ALL {
@@ -172,9 +176,9 @@ fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
             format!(", shard {}/{}", shard.index, shard.count)
         }
     );
-    let plans: Vec<ExperimentPlan> = names
+    let plans: Vec<ExperimentPlan> = experiments
         .iter()
-        .map(|n| experiments::plan(n, &scale))
+        .map(|&e| experiments::plan(e, &scale))
         .collect::<Result<_>>()?;
     run_plans(&args.out, &plans, args.seed, jobs_of(args), shard)?;
     for plan in &plans {
@@ -207,8 +211,11 @@ fn print_summary(s: &summary::ExperimentSummary) {
             m.successes,
             m.runs,
             m.mean_first_pass.map_or("-".into(), |x| format!("{x:.1}")),
-            m.paper_successes.map_or("-".into(), |x| format!("{x}/10")),
-            m.paper_mean_first_pass
+            m.paper
+                .successes
+                .map_or("-".into(), |x| format!("{x}/{PAPER_RUNS}")),
+            m.paper
+                .mean_first_pass
                 .map_or("-".into(), |x| format!("{x:.1}")),
         );
     }
@@ -243,7 +250,7 @@ pub(crate) fn run_plans(
                     continue;
                 }
                 todo += plan.episodes as u64;
-                work.push((p, m.name.as_str(), run));
+                work.push((p, m, run));
             }
         }
         let bar = multi.add(ProgressBar::new(todo));
@@ -262,11 +269,11 @@ pub(crate) fn run_plans(
         work.par_iter()
             .map(|&(p, method, run)| {
                 let plan = &plans[p];
-                let seed = experiments::run_seed(master_seed, plan.name, run);
+                let seed = plan.run_seed(master_seed, run);
                 let bar = &bars[p];
-                let record = experiments::run_one(plan, method, run, seed, &|| bar.inc(1))
-                    .with_context(|| format!("{} {method} run {run}", plan.name))?;
-                store::save_run(out, &record)?;
+                let record = experiments::run_one(plan, &method.name, run, seed, &|| bar.inc(1))
+                    .with_context(|| format!("{} {} run {run}", plan.name, method.name))?;
+                store::save_run(out, &record, method.settings.policy)?;
                 Ok(())
             })
             .collect()
@@ -290,14 +297,14 @@ fn report(dir: &Path, seed: u64) -> Result<()> {
         bail!("{} is not a directory of results", dir.display());
     }
     let mut any = false;
-    for name in ["table1", "table2", "table4"] {
-        if !dir.join(name).is_dir() {
+    for experiment in Experiment::ALL {
+        if !dir.join(experiment.name()).is_dir() {
             continue;
         }
         any = true;
-        let quick = experiments::recorded_quick(dir, name)?;
+        let quick = experiments::recorded_quick(dir, experiment)?;
         let plan = experiments::plan(
-            name,
+            experiment,
             &Scale {
                 quick,
                 runs: None,

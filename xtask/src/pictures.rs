@@ -103,14 +103,14 @@ pub fn best_policy_pictures(out: &Path, plan: &ExperimentPlan) -> Result<()> {
     let runs = load_runs(out, plan.name, &m.name)?;
     let best = runs
         .iter()
-        .filter(|r| r.success)
-        .min_by_key(|r| (r.first_pass_episode.unwrap_or(usize::MAX), r.run))
+        .filter(|r| r.outcome.success)
+        .min_by_key(|r| (r.outcome.first_pass.unwrap_or(usize::MAX), r.run))
         .or_else(|| {
             runs.iter()
-                .min_by_key(|r| (r.first_pass_episode.unwrap_or(usize::MAX), r.run))
+                .min_by_key(|r| (r.outcome.first_pass.unwrap_or(usize::MAX), r.run))
         });
     let Some(best) = best else { return Ok(()) };
-    let Some(theta) = best.episodes.last().map(|e| e.theta.clone()) else {
+    let Some(theta) = best.outcome.episodes.last().map(|e| e.theta.clone()) else {
         return Ok(());
     };
     println!(

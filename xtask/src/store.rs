@@ -7,60 +7,13 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use bench_tasks::experiments::{PolicyForm, RunOutcome};
+use hier_policy::HierarchicalCpgPolicy;
+use nac::EpisodeRecord;
 use serde::{Deserialize, Serialize};
 
-/// One episode of one learning run, as plotted and written to the run's CSV.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpisodeRow {
-    /// Episode index l, from 0.
-    pub episode: usize,
-    /// Steps taken.
-    pub steps: usize,
-    /// Whether the episode began at a start state.
-    pub started_fresh: bool,
-    /// Sum of rewards.
-    pub total_reward: f64,
-    /// Average reward per step (figure 5a).
-    pub average_reward: f64,
-    /// Steps with a wall contact.
-    pub contacts: usize,
-    /// Passes through the course in this episode.
-    pub passes: usize,
-    /// Episodes since the last episode with a wall contact (figure 5c).
-    pub episodes_since_contact: usize,
-    /// sigma of eq. 21.
-    pub sigma: f64,
-    /// The layer trained in this episode's last iteration (hierarchical runs).
-    pub layer: Option<usize>,
-    /// |eta| of the last iteration.
-    pub eta_norm: Option<f64>,
-    /// Effective number of stored trajectories (Kish) of the last iteration.
-    pub effective_trajectories: Option<f64>,
-    /// Policy-improvement iterations of this episode whose critic failed (singular or
-    /// ill-conditioned A); their update was skipped.
-    #[serde(default)]
-    pub failed_iterations: usize,
-    /// The policy parameters after the episode (for the hierarchical policy: the tree's
-    /// parameters, layer by layer).
-    pub theta: Vec<f64>,
-    /// The effective leaf coefficients Theta (hierarchical runs only).
-    pub leaf_theta: Vec<f64>,
-    /// Seconds spent on the episode (collection and learning); not part of the results.
-    pub seconds: f64,
-}
-
-/// The test of the final policy (Table 1's success criterion).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Evaluation {
-    /// Passes completed before the first wall contact (the test stops at two passes).
-    pub passes: usize,
-    /// Whether the test met a wall.
-    pub contact: bool,
-    /// Steps the test ran.
-    pub steps: usize,
-}
-
-/// One finished learning run.
+/// One finished learning run: which run it is, its settings, and the outcome exactly as
+/// `bench_tasks::experiments::run` returned it (the episode records of `nac`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
     /// Experiment name (`table1`, ...).
@@ -73,16 +26,45 @@ pub struct RunRecord {
     pub seed: u64,
     /// The settings the run used.
     pub settings: serde_json::Value,
-    /// The learning curve.
-    pub episodes: Vec<EpisodeRow>,
-    /// The first episode with a pass, if any.
-    pub first_pass_episode: Option<usize>,
-    /// The test of the final policy.
-    pub evaluation: Evaluation,
-    /// Whether the run succeeded by the experiment's criterion.
-    pub success: bool,
+    /// theta_0, the learning episodes, the first pass, the test and its verdict.
+    #[serde(flatten)]
+    pub outcome: RunOutcome,
     /// Seconds the run took; not part of the results.
     pub seconds: f64,
+}
+
+/// Average reward per step of an episode (figure 5a).
+pub fn average_reward(e: &EpisodeRecord) -> f64 {
+    if e.steps > 0 {
+        e.total_reward / e.steps as f64
+    } else {
+        0.0
+    }
+}
+
+/// Episodes since the last episode with a wall contact, per episode (figure 5c).
+pub fn episodes_since_contact(episodes: &[EpisodeRecord]) -> Vec<usize> {
+    let mut since = 0usize;
+    episodes
+        .iter()
+        .map(|e| {
+            since = if e.collisions > 0 { 0 } else { since + 1 };
+            since
+        })
+        .collect()
+}
+
+/// The effective leaf coefficients Theta of eq. 32 (hierarchical policy; empty otherwise).
+pub fn leaf_theta(policy: PolicyForm, theta: &[f64]) -> Vec<f64> {
+    match policy {
+        PolicyForm::Hierarchical => {
+            let tree = HierarchicalCpgPolicy::new().tree();
+            let mut leaves = vec![0.0; tree.leaf_count()];
+            tree.effective_coefficients(theta, &mut leaves);
+            leaves
+        }
+        PolicyForm::Flat4 | PolicyForm::Flat32 => Vec::new(),
+    }
 }
 
 /// The directory of one method of one experiment.
@@ -121,35 +103,40 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// Writes a finished run: its CSV first, then its JSON (the JSON marks the run finished).
-pub fn save_run(out: &Path, record: &RunRecord) -> Result<()> {
+/// Writes a finished run of a method with policy `policy`: its CSV first, then its JSON (the
+/// JSON marks the run finished).
+pub fn save_run(out: &Path, record: &RunRecord, policy: PolicyForm) -> Result<()> {
     let json_path = run_path(out, &record.experiment, &record.method, record.run);
     let csv_path = json_path.with_extension("csv");
-    write_atomic(&csv_path, &episodes_csv(record)?)?;
+    write_atomic(&csv_path, &episodes_csv(record, policy)?)?;
     write_atomic(&json_path, &serde_json::to_vec_pretty(record)?)?;
     Ok(())
 }
 
-/// The learning curve as CSV, one row per episode, theta spread over columns.
-pub fn episodes_csv(record: &RunRecord) -> Result<Vec<u8>> {
+/// The learning curve as CSV, one row per episode, theta (and for the tree the leaf
+/// coefficients) spread over columns.
+pub fn episodes_csv(record: &RunRecord, policy: PolicyForm) -> Result<Vec<u8>> {
+    let episodes = &record.outcome.episodes;
     let mut w = csv::Writer::from_writer(Vec::new());
-    let dim = record.episodes.first().map_or(0, |e| e.theta.len());
-    let leaves = record.episodes.first().map_or(0, |e| e.leaf_theta.len());
+    let dim = episodes.first().map_or(0, |e| e.theta.len());
+    let leaves = episodes
+        .first()
+        .map_or(0, |e| leaf_theta(policy, &e.theta).len());
+    let tree = HierarchicalCpgPolicy::new().tree();
     let mut header: Vec<String> = [
         "episode",
         "steps",
         "started_fresh",
         "total_reward",
         "average_reward",
-        "contacts",
-        "passes",
+        "collisions",
+        "successes",
         "episodes_since_contact",
         "sigma",
         "layer",
         "eta_norm",
         "effective_trajectories",
-        "failed_iterations",
-        "seconds",
+        "held_iterations",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -158,25 +145,28 @@ pub fn episodes_csv(record: &RunRecord) -> Result<Vec<u8>> {
     header.extend((0..leaves).map(|i| format!("leaf_theta_{}", i + 1)));
     w.write_record(&header)?;
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
-    for e in &record.episodes {
+    for (e, since) in episodes.iter().zip(episodes_since_contact(episodes)) {
+        let layer = match policy {
+            PolicyForm::Hierarchical => e.iterations.last().and_then(|i| tree.layer_of(i.block())),
+            PolicyForm::Flat4 | PolicyForm::Flat32 => None,
+        };
         let mut row = vec![
             e.episode.to_string(),
             e.steps.to_string(),
             e.started_fresh.to_string(),
             e.total_reward.to_string(),
-            e.average_reward.to_string(),
-            e.contacts.to_string(),
-            e.passes.to_string(),
-            e.episodes_since_contact.to_string(),
+            average_reward(e).to_string(),
+            e.collisions.to_string(),
+            e.successes.to_string(),
+            since.to_string(),
             e.sigma.to_string(),
-            e.layer.map_or(String::new(), |l| l.to_string()),
-            opt(e.eta_norm),
-            opt(e.effective_trajectories),
-            e.failed_iterations.to_string(),
-            e.seconds.to_string(),
+            layer.map_or(String::new(), |l| l.to_string()),
+            opt(e.eta_norm()),
+            opt(e.effective_sample_size()),
+            e.held_iterations().to_string(),
         ];
         row.extend(e.theta.iter().map(|x| x.to_string()));
-        row.extend(e.leaf_theta.iter().map(|x| x.to_string()));
+        row.extend(leaf_theta(policy, &e.theta).iter().map(|x| x.to_string()));
         w.write_record(&row)?;
     }
     Ok(w.into_inner()?)
@@ -246,6 +236,103 @@ impl std::str::FromStr for Shard {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bench_tasks::experiments::{Experiment, Method};
+    use bench_tasks::learning::Evaluation;
+    use nac::{CriticFailure, Iteration, LstdError, NaturalGradient};
+
+    #[test]
+    fn catalogue_names_are_their_serialised_names() {
+        for method in Method::ALL {
+            assert_eq!(serde_json::to_value(method).unwrap(), method.name());
+        }
+        for experiment in Experiment::ALL {
+            assert_eq!(serde_json::to_value(experiment).unwrap(), experiment.name());
+        }
+    }
+
+    #[test]
+    fn a_run_record_round_trips_with_its_held_iterations() {
+        let gradient = NaturalGradient {
+            block: 0..2,
+            eta: vec![0.5, -0.25],
+            value_weights: vec![1.0],
+            condition: 12.5,
+            effective_trajectories: 3.0,
+            effective_steps: 40.0,
+            recompute_time: std::time::Duration::from_millis(3),
+            critic_time: std::time::Duration::from_millis(4),
+        };
+        let held = Iteration::Held {
+            block: 0..2,
+            failure: CriticFailure::from(LstdError::Singular {
+                condition: f64::MAX,
+            }),
+        };
+        let episode = EpisodeRecord {
+            episode: 0,
+            steps: 10,
+            started_fresh: true,
+            terminal: true,
+            total_reward: -1.0,
+            collisions: 1,
+            successes: 0,
+            sigma: 0.0,
+            behaviour_theta: vec![1.0, 2.0],
+            theta: vec![1.5, 1.75],
+            iterations: vec![
+                Iteration::Stepped {
+                    gradient,
+                    step_factor: 1.0,
+                },
+                held,
+            ],
+            stored_trajectories: 1,
+            collect_time: std::time::Duration::from_millis(5),
+        };
+        let record = RunRecord {
+            experiment: "table1".into(),
+            method: "off-nac".into(),
+            run: 0,
+            seed: 7,
+            settings: serde_json::json!({"quick": true}),
+            outcome: RunOutcome {
+                theta0: vec![1.0, 2.0],
+                episodes: vec![episode],
+                first_pass: None,
+                evaluation: Evaluation {
+                    passes: 0,
+                    contact: true,
+                    steps: 12,
+                },
+                success: false,
+            },
+            seconds: 0.5,
+        };
+        let back: RunRecord =
+            serde_json::from_slice(&serde_json::to_vec(&record).unwrap()).unwrap();
+        let e = &back.outcome.episodes[0];
+        assert_eq!(e.held_iterations(), 1);
+        // The message survives; the typed error and the timings are not written.
+        let failure = e.iterations[1].failure().unwrap();
+        assert!(failure.message.contains("singular"), "{}", failure.message);
+        assert_eq!(failure.error, None);
+        assert_eq!(e.collect_time, std::time::Duration::ZERO);
+        // The last iteration held theta, so the episode reports no eta.
+        assert_eq!(e.eta(), None);
+        assert_eq!(e.iterations[0].gradient().unwrap().eta, [0.5, -0.25]);
+        // Everything else is as written.
+        let mut expected = record.clone();
+        let x = &mut expected.outcome.episodes[0];
+        x.collect_time = std::time::Duration::ZERO;
+        if let Iteration::Stepped { gradient, .. } = &mut x.iterations[0] {
+            gradient.recompute_time = std::time::Duration::ZERO;
+            gradient.critic_time = std::time::Duration::ZERO;
+        }
+        if let Iteration::Held { failure, .. } = &mut x.iterations[1] {
+            failure.error = None;
+        }
+        assert_eq!(back, expected);
+    }
 
     #[test]
     fn shards_partition_the_runs() {

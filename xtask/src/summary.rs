@@ -7,7 +7,9 @@ use anyhow::Result;
 use serde::Serialize;
 
 use crate::experiments::ExperimentPlan;
-use crate::store::{RunRecord, load_runs, write_atomic};
+use bench_tasks::experiments::{PAPER_RUNS, PaperResult};
+
+use crate::store::{RunRecord, average_reward, load_runs, write_atomic};
 
 /// What one method achieved over its finished runs.
 #[derive(Debug, Clone, Serialize)]
@@ -29,20 +31,14 @@ pub struct MethodSummary {
     /// Mean average reward over the last 10 % of episodes, over runs.
     pub final_average_reward: Option<f64>,
     /// The paper's successful runs (out of 10) and mean episodes to the first pass.
-    pub paper_successes: Option<usize>,
-    /// The paper's mean episodes to the first pass.
-    pub paper_mean_first_pass: Option<f64>,
+    pub paper: PaperResult,
     /// Seconds of computation over all runs.
     pub seconds: f64,
 }
 
 /// Summarises the runs of one method.
-pub fn summarise(
-    method: &str,
-    runs: &[RunRecord],
-    paper: (Option<usize>, Option<f64>),
-) -> MethodSummary {
-    let firsts: Vec<usize> = runs.iter().filter_map(|r| r.first_pass_episode).collect();
+pub fn summarise(method: &str, runs: &[RunRecord], paper: PaperResult) -> MethodSummary {
+    let firsts: Vec<usize> = runs.iter().filter_map(|r| r.outcome.first_pass).collect();
     let n = firsts.len() as f64;
     let mean = (!firsts.is_empty()).then(|| firsts.iter().sum::<usize>() as f64 / n);
     let sd = mean.map(|m| (firsts.iter().map(|&f| (f as f64 - m).powi(2)).sum::<f64>() / n).sqrt());
@@ -50,25 +46,25 @@ pub fn summarise(
         .then(|| (*firsts.iter().min().unwrap(), *firsts.iter().max().unwrap()));
     let finals: Vec<f64> = runs
         .iter()
-        .filter(|r| !r.episodes.is_empty())
+        .filter(|r| !r.outcome.episodes.is_empty())
         .map(|r| {
-            let tail = (r.episodes.len() / 10).max(1);
-            let last = &r.episodes[r.episodes.len() - tail..];
-            last.iter().map(|e| e.average_reward).sum::<f64>() / last.len() as f64
+            let episodes = &r.outcome.episodes;
+            let tail = (episodes.len() / 10).max(1);
+            let last = &episodes[episodes.len() - tail..];
+            last.iter().map(average_reward).sum::<f64>() / last.len() as f64
         })
         .collect();
     MethodSummary {
         method: method.to_string(),
         runs: runs.len(),
-        successes: runs.iter().filter(|r| r.success).count(),
+        successes: runs.iter().filter(|r| r.outcome.success).count(),
         runs_with_a_pass: firsts.len(),
         mean_first_pass: mean,
         sd_first_pass: sd,
         range_first_pass: range,
         final_average_reward: (!finals.is_empty())
             .then(|| finals.iter().sum::<f64>() / finals.len() as f64),
-        paper_successes: paper.0,
-        paper_mean_first_pass: paper.1,
+        paper,
         seconds: runs.iter().map(|r| r.seconds).sum(),
     }
 }
@@ -110,11 +106,7 @@ pub fn write_summary(
             settings.push((m.name.clone(), first.settings.clone()));
         }
         seeds.extend(runs.iter().map(|r| (m.name.clone(), r.run, r.seed)));
-        methods.push(summarise(
-            &m.name,
-            &runs,
-            (m.paper_successes, m.paper_mean_first_pass),
-        ));
+        methods.push(summarise(&m.name, &runs, m.paper));
     }
     let summary = ExperimentSummary {
         experiment: plan.name.to_string(),
@@ -151,8 +143,9 @@ pub fn markdown(s: &ExperimentSummary, plan: &ExperimentPlan) -> String {
     md.push_str("| --- | --- | --- | --- | --- | --- | --- |\n");
     for m in &s.methods {
         let paper_runs = m
-            .paper_successes
-            .map_or("-".to_string(), |x| format!("{x}/10"));
+            .paper
+            .successes
+            .map_or("-".to_string(), |x| format!("{x}/{PAPER_RUNS}"));
         let ours_first = match (m.mean_first_pass, m.sd_first_pass, m.range_first_pass) {
             (Some(mean), Some(sd), Some((lo, hi))) => format!("{mean:.1} ({sd:.1}; {lo}-{hi})"),
             _ => "-".to_string(),
@@ -161,7 +154,7 @@ pub fn markdown(s: &ExperimentSummary, plan: &ExperimentPlan) -> String {
             "| {} | {} | {} | {}/{} | {}/{} | {} | {} |\n",
             m.method,
             paper_runs,
-            fmt_opt(m.paper_mean_first_pass, 1),
+            fmt_opt(m.paper.mean_first_pass, 1),
             m.successes,
             m.runs,
             m.runs_with_a_pass,

@@ -4,9 +4,11 @@
 use std::path::Path;
 
 use anyhow::Result;
-use bench_tasks::experiments::{Method, MethodSettings};
+use bench_tasks::experiments::{
+    FigureRun, Method, MethodSettings, PaperResult, SWEEP_SEED_STREAM, Scale as RunsAndEpisodes,
+};
 
-use crate::experiments::{ExperimentPlan, FigureRun, MethodPlan, Scale};
+use crate::experiments::{ExperimentPlan, MethodPlan, Scale, custom_plan};
 use crate::store::{Shard, write_atomic};
 use crate::summary::summarise;
 
@@ -27,25 +29,30 @@ pub fn sweep_plan(scale: &Scale) -> ExperimentPlan {
                     settings: MethodSettings::paper(method)
                         .with_alpha(alpha)
                         .with_gamma(gamma),
-                    paper_successes: None,
-                    paper_mean_first_pass: None,
+                    paper: PaperResult {
+                        successes: None,
+                        mean_first_pass: None,
+                    },
                     figure_run: FigureRun::Typical,
                 });
             }
         }
     }
-    let (runs, episodes) = if scale.quick { (2, 40) } else { (4, 150) };
-    ExperimentPlan {
-        name: "sweep",
-        title: "Table 1's methods over alpha and gamma",
-        figure: "sweep",
-        figure_title: "Sweep",
-        success_rule: "the final policy passes twice without a wall contact",
+    custom_plan(
+        "sweep",
+        "Table 1's methods over alpha and gamma",
+        SWEEP_SEED_STREAM,
         methods,
-        runs: scale.runs.unwrap_or(runs),
-        episodes: scale.episodes.unwrap_or(episodes),
-        quick: scale.quick,
-    }
+        scale,
+        RunsAndEpisodes {
+            runs: 4,
+            episodes: 150,
+        },
+        RunsAndEpisodes {
+            runs: 2,
+            episodes: 40,
+        },
+    )
 }
 
 /// Runs the sweep and writes `sweep/summary.md`.
@@ -67,7 +74,7 @@ pub fn sweep(out: &Path, scale: &Scale, seed: u64, jobs: usize) -> Result<()> {
     );
     for m in &plan.methods {
         let runs = crate::store::load_runs(out, plan.name, &m.name)?;
-        let s = summarise(&m.name, &runs, (None, None));
+        let s = summarise(&m.name, &runs, m.paper);
         let (method, rest) = m.name.split_once("_alpha").unwrap_or((&m.name, ""));
         let (alpha, gamma) = rest.split_once("_gamma").unwrap_or((rest, ""));
         md.push_str(&format!(

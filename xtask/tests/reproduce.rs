@@ -35,9 +35,6 @@ fn tiny(out: &Path, jobs: &str, extra: &[&str]) {
 fn results(path: &Path) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
     v["seconds"] = serde_json::json!(0);
-    for e in v["episodes"].as_array_mut().unwrap() {
-        e["seconds"] = serde_json::json!(0);
-    }
     v
 }
 

@@ -21,23 +21,20 @@
 use std::collections::HashMap;
 
 use bench_tasks::calibration::{PaperPolicy, rollout};
-use bench_tasks::experiments::{Learner, Method, MethodSettings, run};
+use bench_tasks::experiments::{LearnerSettings, Method, MethodSettings, run};
 use bench_tasks::learning::CrankEnvironment;
 use bench_tasks::{CrankConfig, CrankTask};
 use hier_policy::{FlatCpgPolicy, THETA_AFTER, THETA_BEFORE};
 
 const IMPULSE: usize = 1;
 use nac::{
-    EpisodeEnd, EpisodeRecord, Exploration, OffNac, OffNacConfig, OnNac, OnNacConfig, Policy,
-    StartWeights, StepSize, Trajectory,
+    EpisodeEnd, Exploration, Learner, LearningConstants, OffNac, OffNacConfig, OnNac, OnNacConfig,
+    Policy, StartWeights, StepSize, Trajectory,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
-
-/// One learning episode of either learner.
-type EpisodeFn = Box<dyn FnMut(&mut CrankEnvironment, &mut ChaCha8Rng) -> Res<EpisodeRecord>>;
 
 struct Args {
     map: HashMap<String, String>,
@@ -79,16 +76,22 @@ impl Args {
             _ => StepSize::Normalised { alpha },
         })
     }
-    fn off_config(&self) -> Res<OffNacConfig> {
-        Ok(OffNacConfig {
-            capacity: 10,
-            initial_trajectories: 0,
-            iterations: 1,
+    fn constants(&self) -> Res<LearningConstants> {
+        Ok(LearningConstants {
             step_size: self.step_size()?,
             gamma: self.f("gamma", 0.99)?,
             lambda: 0.999,
             delta: self.f("delta", 1e-6)?,
             max_steps: 3000,
+            ..LearningConstants::default()
+        })
+    }
+    fn off_config(&self) -> Res<OffNacConfig> {
+        Ok(OffNacConfig {
+            constants: self.constants()?,
+            capacity: 10,
+            initial_trajectories: 0,
+            iterations: 1,
             exploration: Exploration::Constant { sigma: 0.0 },
             start_weights: StartWeights::InitialState,
             ..OffNacConfig::default()
@@ -96,13 +99,8 @@ impl Args {
     }
     fn on_config(&self) -> Res<OnNacConfig> {
         Ok(OnNacConfig {
-            step_size: self.step_size()?,
-            gamma: self.f("gamma", 0.99)?,
-            lambda: 0.999,
-            delta: self.f("delta", 1e-6)?,
+            constants: self.constants()?,
             forgetting: self.f("beta", 0.0)?,
-            max_steps: 3000,
-            ..OnNacConfig::default()
         })
     }
 }
@@ -236,7 +234,10 @@ fn eta(args: &Args) -> Res<()> {
                 .iter()
                 .filter(|t| t.end() == EpisodeEnd::Terminal)
                 .count();
-            let g = &rec.iterations[0].gradient;
+            let Some(g) = rec.last_gradient() else {
+                println!("ep {l}: the critic failed, theta held");
+                continue;
+            };
             let dir = unit(&g.eta);
             if l == episodes - 1 {
                 for (m, d) in mean_dir.iter_mut().zip(&dir) {
@@ -330,33 +331,48 @@ fn learn(args: &Args) -> Res<()> {
     let theta = args.theta()?.to_vec();
     let policy = FlatCpgPolicy::four();
     for seed in 0..seeds {
-        let mut env = CrankEnvironment::new(CrankTask::new(CrankConfig::default(), 700 + seed)?);
-        let mut rng = ChaCha8Rng::seed_from_u64(800 + seed);
-        let mut run: EpisodeFn = if args.s("method", "off") == "on" {
-            let mut l = OnNac::new(policy, theta.clone(), args.on_config()?.validate()?)?;
-            Box::new(move |e, r| Ok(l.run_episode(e, r)?))
+        let env = CrankEnvironment::new(CrankTask::new(CrankConfig::default(), 700 + seed)?);
+        let rng = ChaCha8Rng::seed_from_u64(800 + seed);
+        if args.s("method", "off") == "on" {
+            let l = OnNac::new(policy, theta.clone(), args.on_config()?.validate()?)?;
+            learn_with(l, env, rng, seed, episodes)?;
         } else {
-            let mut l = OffNac::new(policy, theta.clone(), args.off_config()?.validate()?)?;
-            Box::new(move |e, r| Ok(l.run_episode(e, r)?))
-        };
-        let (mut passes, mut crashes) = (0, 0);
-        for l in 0..episodes {
-            let rec = run(&mut env, &mut rng)?;
-            passes += rec.successes;
-            crashes += usize::from(rec.terminal);
-            let eta = rec.eta().map(unit).unwrap_or_default();
-            println!(
-                "seed {seed} ep {l:>3} T {:>4} fresh {} crash {} pass {} theta {:+.2?} eta_dir {:+.2?}",
-                rec.steps,
-                u8::from(rec.started_fresh),
-                u8::from(rec.terminal),
-                rec.successes,
-                rec.theta,
-                eta
-            );
+            let l = OffNac::new(policy, theta.clone(), args.off_config()?.validate()?)?;
+            learn_with(l, env, rng, seed, episodes)?;
         }
-        println!("seed {seed}: passes {passes} crashes {crashes}");
     }
+    Ok(())
+}
+
+/// Prints the learning trace of either learner.
+fn learn_with<L>(
+    mut learner: L,
+    mut env: CrankEnvironment,
+    mut rng: ChaCha8Rng,
+    seed: u64,
+    episodes: usize,
+) -> Res<()>
+where
+    L: Learner,
+    L::Policy: Policy<Observation = hier_policy::CpgObservation>,
+{
+    let (mut passes, mut crashes) = (0, 0);
+    for l in 0..episodes {
+        let rec = learner.run_episode(&mut env, &mut rng)?;
+        passes += rec.successes;
+        crashes += usize::from(rec.terminal);
+        let eta = rec.eta().map(unit).unwrap_or_default();
+        println!(
+            "seed {seed} ep {l:>3} T {:>4} fresh {} crash {} pass {} theta {:+.2?} eta_dir {:+.2?}",
+            rec.steps,
+            u8::from(rec.started_fresh),
+            u8::from(rec.terminal),
+            rec.successes,
+            rec.theta,
+            eta
+        );
+    }
+    println!("seed {seed}: passes {passes} crashes {crashes}");
     Ok(())
 }
 
@@ -370,25 +386,18 @@ fn table1(args: &Args) -> Res<()> {
         Method::OffNac
     };
     let mut settings = MethodSettings::paper(method);
-    match &mut settings.learner {
-        Learner::OffNac(c) => {
-            let d = args.off_config()?;
-            c.step_size = d.step_size;
-            c.gamma = d.gamma;
-            c.delta = d.delta;
-        }
-        Learner::OnNac(c) => {
-            let d = args.on_config()?;
-            c.step_size = d.step_size;
-            c.gamma = d.gamma;
-            c.delta = d.delta;
-            c.forgetting = d.forgetting;
-        }
+    let d = args.constants()?;
+    let constants = settings.constants_mut();
+    constants.step_size = d.step_size;
+    constants.gamma = d.gamma;
+    constants.delta = d.delta;
+    if let LearnerSettings::OnNac(c) = &mut settings.learner {
+        c.forgetting = args.f("beta", 0.0)?;
     }
     let (mut successes, mut firsts) = (0, Vec::new());
     for seed in seed0..seed0 + seeds {
         let mut passes = 0;
-        let out = run(&settings, seed, episodes, &mut |e| passes += e.passes)?;
+        let out = run(&settings, seed, episodes, &mut |e| passes += e.successes)?;
         let last = out
             .episodes
             .last()

@@ -86,6 +86,7 @@ impl Environment for CrankEnvironment {
 
 /// The result of testing a policy on the course.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Evaluation {
     /// Passes completed before the test stopped.
     pub passes: usize,

@@ -12,6 +12,7 @@ use std::f64::consts::PI;
 /// fields; [`crate::Snake::new`] checks every field and returns
 /// [`SnakeError::InvalidParameter`] for a value outside its range.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct SnakeParams {
     /// Number of rigid links (paper: 10). Joints = links - 1.
     pub links: usize,

@@ -8,6 +8,7 @@ use rapier2d::prelude::*;
 
 /// Where to put the robot: the head link's centre and the heading of the body axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct StartPose {
     /// Centre of the head link (m).
     pub head: Point,

@@ -11,7 +11,10 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use hier_policy::{CpgObservation, FlatCpgPolicy, HierarchicalCpgPolicy, THETA_AFTER};
-use nac::{EpisodeEnd, OffNac, OffNacConfig, Par, Policy, RecordedTrajectory, Trajectory};
+use nac::{
+    EpisodeEnd, LearningConstants, OffNac, OffNacConfig, Par, Policy, RecordedTrajectory,
+    Trajectory,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -25,9 +28,12 @@ fn learner<P: Policy<Observation = CpgObservation> + Clone>(
 ) -> OffNac<P> {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let config = OffNacConfig {
+        constants: LearningConstants {
+            max_steps: T,
+            delta: 1e-3,
+            ..LearningConstants::default()
+        },
         capacity: K,
-        max_steps: T,
-        delta: 1e-3,
         critic_parallelism: par,
         ..OffNacConfig::default()
     };

@@ -23,14 +23,13 @@
 //!
 //! ```
 //! use hier_policy::{HierarchicalCpgPolicy, LayerRelease};
-//! use nac::{OffNac, OffNacConfig, StartWeights};
+//! use nac::{Learner, OffNac, OffNacConfig, StartWeights};
 //!
 //! let policy = HierarchicalCpgPolicy::new();
 //! let config = OffNacConfig {
 //!     capacity: 50,
 //!     initial_trajectories: 9,
 //!     iterations: 5,
-//!     lambda: 0.999,
 //!     start_weights: StartWeights::paper_collision_window(),
 //!     ..OffNacConfig::default()
 //! }

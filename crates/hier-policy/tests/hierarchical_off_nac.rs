@@ -2,7 +2,9 @@
 //! layer that the release schedule drew, and the other layers stay frozen.
 
 use hier_policy::{CpgObservation, HierarchicalCpgPolicy, LayerRelease, cpg::IMPULSE};
-use nac::{Environment, OffNac, OffNacConfig, Step, StepInfo, StepSize};
+use nac::{
+    Environment, Learner, LearningConstants, OffNac, OffNacConfig, Step, StepInfo, StepSize,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -53,14 +55,17 @@ fn each_iteration_trains_only_the_released_layer() {
     let policy = HierarchicalCpgPolicy::new();
     let tree = policy.tree();
     let config = OffNacConfig {
+        constants: LearningConstants {
+            step_size: StepSize::Normalised { alpha: 0.2 },
+            gamma: 0.99,
+            lambda: 0.9,
+            delta: 1e-3,
+            max_steps: 300,
+            ..LearningConstants::default()
+        },
         capacity: 10,
         initial_trajectories: 2,
         iterations: 2,
-        step_size: StepSize::Normalised { alpha: 0.2 },
-        gamma: 0.99,
-        lambda: 0.9,
-        delta: 1e-3,
-        max_steps: 300,
         ..OffNacConfig::default()
     }
     .validate()
@@ -79,10 +84,9 @@ fn each_iteration_trains_only_the_released_layer() {
     for _ in 0..40 {
         let record = learner.run_episode(&mut env, &mut rng).unwrap();
         for iteration in &record.iterations {
-            let layer = tree
-                .layer_of(&iteration.gradient.block)
-                .expect("a whole layer");
-            assert_eq!(iteration.gradient.eta.len(), 1 << layer);
+            let layer = tree.layer_of(iteration.block()).expect("a whole layer");
+            let gradient = iteration.gradient().expect("the toy critic solves");
+            assert_eq!(gradient.eta.len(), 1 << layer);
             layers.push(layer);
         }
         // Only coordinates of layers trained in this episode moved.
@@ -92,7 +96,7 @@ fn each_iteration_trains_only_the_released_layer() {
                     record
                         .iterations
                         .iter()
-                        .any(|i| i.gradient.block.contains(&j)),
+                        .any(|i| i.step_factor().is_some() && i.block().contains(&j)),
                     "parameter {j}"
                 );
             }

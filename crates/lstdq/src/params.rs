@@ -9,6 +9,7 @@ use crate::LstdError;
 /// of Algorithm 1 reads c_t = rho_t c_{t-1} + g_t, without rho_t on g_t. The two agree when only
 /// g_0 is non-zero. `docs/critics.md` derives what each one estimates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum RestartConvention {
     /// Eq. 20: c_t = rho_t (c_{t-1} + g_t). A restart at step t restarts from the *state*
     /// s_t: the action a_t is corrected to the target policy like every later action.
@@ -37,13 +38,7 @@ impl LstdParams {
     pub fn new(gamma: f64, lambda: f64, delta: f64) -> Result<Self, LstdError> {
         check_unit("gamma", gamma)?;
         check_unit("lambda", lambda)?;
-        if !(delta.is_finite() && delta >= 0.0) {
-            return Err(LstdError::InvalidParameter {
-                name: "delta",
-                value: delta,
-                range: "[0, inf)",
-            });
-        }
+        check_delta(delta)?;
         Ok(Self {
             gamma,
             lambda,
@@ -76,6 +71,20 @@ impl LstdParams {
     /// How start weights enter the trace.
     pub fn restart(&self) -> RestartConvention {
         self.restart
+    }
+}
+
+/// The one check of the regulariser delta of Algorithm 1, line 13: finite and >= 0. Used by
+/// [`LstdParams::new`] and [`SolveOptions::new`](crate::SolveOptions::new).
+pub(crate) fn check_delta(delta: f64) -> Result<(), LstdError> {
+    if delta.is_finite() && delta >= 0.0 {
+        Ok(())
+    } else {
+        Err(LstdError::InvalidParameter {
+            name: "delta",
+            value: delta,
+            range: "[0, inf)",
+        })
     }
 }
 

@@ -20,13 +20,7 @@ pub struct SolveOptions {
 impl SolveOptions {
     /// Regulariser delta >= 0 (finite) and the default condition limit.
     pub fn new(delta: f64) -> Result<Self, LstdError> {
-        if !(delta.is_finite() && delta >= 0.0) {
-            return Err(LstdError::InvalidParameter {
-                name: "delta",
-                value: delta,
-                range: "[0, inf)",
-            });
-        }
+        crate::params::check_delta(delta)?;
         Ok(Self {
             delta,
             max_condition: DEFAULT_MAX_CONDITION,

@@ -10,7 +10,8 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use nac::{
-    EpisodeEnd, LinearSoftmax, OffNac, OffNacConfig, Policy, RecordedTrajectory, Trajectory,
+    EpisodeEnd, LearningConstants, LinearSoftmax, OffNac, OffNacConfig, Policy, RecordedTrajectory,
+    Trajectory,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -23,9 +24,12 @@ fn learner(features: usize) -> OffNac<LinearSoftmax> {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let theta: Vec<f64> = (0..features).map(|_| rng.random_range(-0.5..0.5)).collect();
     let config = OffNacConfig {
+        constants: LearningConstants {
+            max_steps: T,
+            delta: 1e-3,
+            ..LearningConstants::default()
+        },
         capacity: K,
-        max_steps: T,
-        delta: 1e-3,
         ..OffNacConfig::default()
     };
     let mut learner = OffNac::new(policy, theta.clone(), config.validate().unwrap()).unwrap();

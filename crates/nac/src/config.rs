@@ -1,5 +1,7 @@
 //! Hyper-parameters, validated once: [`OffNacConfig`] -> [`ValidOffNacConfig`] and
-//! [`OnNacConfig`] -> [`ValidOnNacConfig`].
+//! [`OnNacConfig`] -> [`ValidOnNacConfig`]. The constants both learners share live in one
+//! type, [`LearningConstants`]; the critic's own constants (gamma, lambda, delta, the
+//! condition limit) are checked by lstdq, whose error is carried as [`ConfigError::Critic`].
 
 use lstdq::{DEFAULT_MAX_CONDITION, LstdParams, Par, RestartConvention, SolveOptions};
 
@@ -9,6 +11,7 @@ use crate::start_weights::StartWeights;
 
 /// How the natural gradient eta becomes a step (Algorithm 2, line 31).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum StepSize {
     /// theta <- theta + alpha eta, as printed in Algorithm 2.
     Plain {
@@ -53,21 +56,15 @@ impl StepSize {
     }
 }
 
-/// The hyper-parameters of off-NAC (Algorithm 2). Build one (start from
-/// [`OffNacConfig::default`]), then [`OffNacConfig::validate`] it.
+/// The constants off-NAC and on-NAC share: the step rule of Algorithm 2, line 31, the
+/// critic's discount, eligibility, regulariser and condition limit (lines 20-29), and the
+/// episode length T.
 ///
-/// The defaults are the paper's section 4.2 settings where it gives them (K = 10, K0 = 0,
-/// M = 1, lambda = 0.999, sigma = 0, T = 3000, g_0 = 1) and placeholders where it is silent
-/// ("best tuned by hand"): alpha, gamma and delta must be chosen per task.
+/// The defaults are placeholders where the paper is silent ("best tuned by hand"): alpha,
+/// gamma and delta must be chosen per task. lambda = 0.999 and T = 3000 are section 4.2's.
 #[derive(Debug, Clone, PartialEq)]
-pub struct OffNacConfig {
-    /// K: the number of most recent trajectories kept (Algorithm 2, line 2). K >= 1.
-    pub capacity: usize,
-    /// K0: learning starts in episode l = K0, when K0 + 1 trajectories are stored
-    /// (Algorithm 2, line 11). K0 <= K.
-    pub initial_trajectories: usize,
-    /// M: policy-improvement iterations per episode on the same data (line 13). M >= 1.
-    pub iterations: usize,
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct LearningConstants {
     /// The step rule and alpha (line 31).
     pub step_size: StepSize,
     /// Discount gamma in [0, 1].
@@ -80,6 +77,55 @@ pub struct OffNacConfig {
     pub max_condition: f64,
     /// T: the maximum number of steps of an episode (section 4.1: 3000).
     pub max_steps: usize,
+}
+
+impl Default for LearningConstants {
+    fn default() -> Self {
+        Self {
+            step_size: StepSize::Plain { alpha: 0.1 },
+            gamma: 0.99,
+            lambda: 0.999,
+            delta: 1e-6,
+            max_condition: DEFAULT_MAX_CONDITION,
+            max_steps: 3000,
+        }
+    }
+}
+
+impl LearningConstants {
+    /// Checks alpha > 0 and T >= 1 here, and the critic's constants through lstdq
+    /// ([`LstdParams::new`], [`SolveOptions::new`]); returns them in lstdq's form.
+    fn validate(
+        &self,
+        restart: RestartConvention,
+    ) -> Result<(LstdParams, SolveOptions), ConfigError> {
+        self.step_size.validate()?;
+        if self.max_steps == 0 {
+            return Err(ConfigError::ZeroMaxSteps);
+        }
+        let params = LstdParams::new(self.gamma, self.lambda, self.delta)?.with_restart(restart);
+        let solve = SolveOptions::new(self.delta)?.with_max_condition(self.max_condition)?;
+        Ok((params, solve))
+    }
+}
+
+/// The hyper-parameters of off-NAC (Algorithm 2). Build one (start from
+/// [`OffNacConfig::default`]), then [`OffNacConfig::validate`] it.
+///
+/// The defaults are the paper's section 4.2 settings where it gives them (K = 10, K0 = 0,
+/// M = 1, sigma = 0, g_0 = 1, and the [`LearningConstants`] defaults).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct OffNacConfig {
+    /// The step rule, the critic's constants and T, shared with on-NAC.
+    pub constants: LearningConstants,
+    /// K: the number of most recent trajectories kept (Algorithm 2, line 2). K >= 1.
+    pub capacity: usize,
+    /// K0: learning starts in episode l = K0, when K0 + 1 trajectories are stored
+    /// (Algorithm 2, line 11). K0 <= K.
+    pub initial_trajectories: usize,
+    /// M: policy-improvement iterations per episode on the same data (line 13). M >= 1.
+    pub iterations: usize,
     /// How sigma of eq. 21 evolves over episodes (lines 3 and 33).
     pub exploration: Exploration,
     /// How the start weights g are set (line 9).
@@ -88,22 +134,19 @@ pub struct OffNacConfig {
     pub restart: RestartConvention,
     /// Threads for the critic's block products (lines 26-27). `Par::Seq` (the default) is
     /// right when independent runs already occupy the cores; `Par::rayon(n)` speeds up a single
-    /// learner. It does not change the mathematics (only the summation order of the products).
+    /// learner. It does not change the mathematics (only the summation order of the products),
+    /// so it is not part of the serialised settings.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub critic_parallelism: Par,
 }
 
 impl Default for OffNacConfig {
     fn default() -> Self {
         Self {
+            constants: LearningConstants::default(),
             capacity: 10,
             initial_trajectories: 0,
             iterations: 1,
-            step_size: StepSize::Plain { alpha: 0.1 },
-            gamma: 0.99,
-            lambda: 0.999,
-            delta: 1e-6,
-            max_condition: DEFAULT_MAX_CONDITION,
-            max_steps: 3000,
             exploration: Exploration::Constant { sigma: 0.0 },
             start_weights: StartWeights::InitialState,
             restart: RestartConvention::StateRestart,
@@ -113,8 +156,8 @@ impl Default for OffNacConfig {
 }
 
 impl OffNacConfig {
-    /// Checks every constraint: K >= 1, K0 <= K, M >= 1, alpha > 0, sigma >= 0, gamma and
-    /// lambda in [0, 1], delta >= 0, T >= 1, condition limit > 1.
+    /// Checks every constraint: K >= 1, K0 <= K, M >= 1, sigma >= 0, and the shared
+    /// [`LearningConstants`] (alpha > 0, T >= 1, and the critic's constants through lstdq).
     pub fn validate(&self) -> Result<ValidOffNacConfig, ConfigError> {
         if self.capacity == 0 {
             return Err(ConfigError::ZeroCapacity);
@@ -128,18 +171,8 @@ impl OffNacConfig {
         if self.iterations == 0 {
             return Err(ConfigError::ZeroIterations);
         }
-        self.step_size.validate()?;
         self.exploration.validate()?;
-        let (params, solve) = critic_constants(
-            self.gamma,
-            self.lambda,
-            self.delta,
-            self.max_condition,
-            self.restart,
-        )?;
-        if self.max_steps == 0 {
-            return Err(ConfigError::ZeroMaxSteps);
-        }
+        let (params, solve) = self.constants.validate(self.restart)?;
         Ok(ValidOffNacConfig {
             config: self.clone(),
             params,
@@ -174,59 +207,35 @@ impl ValidOffNacConfig {
 }
 
 /// The hyper-parameters of the on-policy NAC baseline (Peters and Schaal 2008; see
-/// RECONSTRUCTION.md): LSTD-Q(lambda) on current-policy samples, statistics scaled by the
+/// `docs/actor.md`): LSTD-Q(lambda) on current-policy samples, statistics scaled by the
 /// forgetting factor beta after each update, one update per episode.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct OnNacConfig {
-    /// The step rule and alpha.
-    pub step_size: StepSize,
-    /// Discount gamma in [0, 1].
-    pub gamma: f64,
-    /// Eligibility lambda in [0, 1].
-    pub lambda: f64,
-    /// Regulariser delta >= 0.
-    pub delta: f64,
-    /// The largest condition number of A + delta I the critic accepts.
-    pub max_condition: f64,
+    /// The step rule, the critic's constants and T, shared with off-NAC.
+    pub constants: LearningConstants,
     /// Forgetting factor beta in [0, 1]: before adding an episode's statistics the old ones
     /// are multiplied by beta (beta = 0: forget everything, the unbiased case).
     pub forgetting: f64,
-    /// T: the maximum number of steps of an episode.
-    pub max_steps: usize,
 }
 
 impl Default for OnNacConfig {
     fn default() -> Self {
         Self {
-            step_size: StepSize::Plain { alpha: 0.1 },
-            gamma: 0.99,
-            lambda: 0.999,
-            delta: 1e-6,
-            max_condition: DEFAULT_MAX_CONDITION,
+            constants: LearningConstants::default(),
             forgetting: 0.0,
-            max_steps: 3000,
         }
     }
 }
 
 impl OnNacConfig {
-    /// Checks alpha > 0, gamma, lambda and beta in [0, 1], delta >= 0, T >= 1.
+    /// Checks beta in [0, 1] and the shared [`LearningConstants`].
     pub fn validate(&self) -> Result<ValidOnNacConfig, ConfigError> {
-        self.step_size.validate()?;
-        let (params, solve) = critic_constants(
-            self.gamma,
-            self.lambda,
-            self.delta,
-            self.max_condition,
-            RestartConvention::StateRestart,
-        )?;
+        let (params, solve) = self.constants.validate(RestartConvention::StateRestart)?;
         if !(0.0..=1.0).contains(&self.forgetting) {
             return Err(ConfigError::InvalidForgetting {
                 beta: self.forgetting,
             });
-        }
-        if self.max_steps == 0 {
-            return Err(ConfigError::ZeroMaxSteps);
         }
         Ok(ValidOnNacConfig {
             config: self.clone(),
@@ -259,33 +268,4 @@ impl ValidOnNacConfig {
     pub fn solve_options(&self) -> SolveOptions {
         self.solve
     }
-}
-
-fn critic_constants(
-    gamma: f64,
-    lambda: f64,
-    delta: f64,
-    max_condition: f64,
-    restart: RestartConvention,
-) -> Result<(LstdParams, SolveOptions), ConfigError> {
-    if !(0.0..=1.0).contains(&gamma) {
-        return Err(ConfigError::InvalidGamma { gamma });
-    }
-    if !(0.0..=1.0).contains(&lambda) {
-        return Err(ConfigError::InvalidLambda { lambda });
-    }
-    if !(delta.is_finite() && delta >= 0.0) {
-        return Err(ConfigError::InvalidDelta { delta });
-    }
-    if max_condition.is_nan() || max_condition <= 1.0 {
-        return Err(ConfigError::InvalidMaxCondition { max_condition });
-    }
-    // The checks above are lstdq's own, so these cannot fail; map defensively all the same.
-    let params = LstdParams::new(gamma, lambda, delta)
-        .map_err(|_| ConfigError::InvalidDelta { delta })?
-        .with_restart(restart);
-    let solve = SolveOptions::new(delta)
-        .and_then(|s| s.with_max_condition(max_condition))
-        .map_err(|_| ConfigError::InvalidMaxCondition { max_condition })?;
-    Ok((params, solve))
 }

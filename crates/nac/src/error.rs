@@ -45,24 +45,6 @@ pub enum ConfigError {
         /// The scale (100 in section 4.2).
         scale: f64,
     },
-    /// The discount gamma is outside [0, 1].
-    #[error("the discount gamma = {gamma} must lie in [0, 1]")]
-    InvalidGamma {
-        /// gamma.
-        gamma: f64,
-    },
-    /// The eligibility lambda is outside [0, 1].
-    #[error("the eligibility lambda = {lambda} must lie in [0, 1]")]
-    InvalidLambda {
-        /// lambda.
-        lambda: f64,
-    },
-    /// The regulariser delta is negative or not finite.
-    #[error("the regulariser delta = {delta} must be finite and >= 0")]
-    InvalidDelta {
-        /// delta.
-        delta: f64,
-    },
     /// The on-NAC forgetting factor beta is outside [0, 1].
     #[error("the forgetting factor beta = {beta} must lie in [0, 1]")]
     InvalidForgetting {
@@ -72,12 +54,10 @@ pub enum ConfigError {
     /// The episode length T is zero.
     #[error("the maximum episode length T must be at least 1 step")]
     ZeroMaxSteps,
-    /// The condition-number limit of the critic's solve is not above 1.
-    #[error("the condition limit {max_condition} must exceed 1")]
-    InvalidMaxCondition {
-        /// The limit.
-        max_condition: f64,
-    },
+    /// A constant of the critic (gamma, lambda, delta, the condition limit) outside the range
+    /// lstdq accepts; lstdq's error names the constant and its range.
+    #[error(transparent)]
+    Critic(#[from] LstdError),
 }
 
 /// Everything that can go wrong while collecting episodes and improving the policy.

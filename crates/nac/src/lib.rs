@@ -8,14 +8,19 @@
 //!   reports collision and success events) and the [`Policy`] trait (a parametric family
 //!   pi_theta(a | s) over discrete actions with its compatible features and value basis);
 //! - [`OffNacConfig`] (validated into [`ValidOffNacConfig`]) and the learner [`OffNac`],
-//!   driven one [`OffNac::run_episode`] at a time, each returning an [`EpisodeRecord`];
-//! - [`OnNac`] with [`OnNacConfig`], the on-policy baseline.
+//!   driven one [`Learner::run_episode`] at a time, each returning an [`EpisodeRecord`]
+//!   with every policy-improvement iteration's outcome ([`Iteration`]);
+//! - [`OnNac`] with [`OnNacConfig`], the on-policy baseline; both learners implement
+//!   [`Learner`] and share their step rule and critic constants ([`LearningConstants`]).
 //!
 //! The critic is `lstdq`'s off-policy LSTD-Q(lambda) (section 2.4); its coefficients on the
 //! compatible features are the natural gradient eta (Algorithm 2, line 30).
 //!
 //! ```
-//! use nac::{Environment, LinearSoftmax, OffNac, OffNacConfig, Step, StepInfo, StepSize};
+//! use nac::{
+//!     Environment, LearningConstants, Learner, LinearSoftmax, OffNac, OffNacConfig, Step,
+//!     StepInfo, StepSize,
+//! };
 //! use rand::{Rng, SeedableRng};
 //!
 //! /// A two-armed bandit as a one-step episodic task: arm 1 pays 1, arm 0 pays 0.
@@ -36,9 +41,12 @@
 //! }
 //!
 //! let config = OffNacConfig {
-//!     step_size: StepSize::Normalised { alpha: 0.5 },
-//!     gamma: 1.0,
-//!     max_steps: 1,
+//!     constants: LearningConstants {
+//!         step_size: StepSize::Normalised { alpha: 0.5 },
+//!         gamma: 1.0,
+//!         max_steps: 1,
+//!         ..LearningConstants::default()
+//!     },
 //!     ..OffNacConfig::default()
 //! }
 //! .validate()?;
@@ -66,6 +74,7 @@ mod config;
 mod environment;
 mod error;
 mod estimate;
+mod learner;
 mod off_nac;
 mod on_nac;
 mod policy;
@@ -76,14 +85,17 @@ mod store;
 
 pub use behaviour::{Exploration, SigmaSchedule, draw_behaviour};
 pub use blocks::{AllParameters, BlockSchedule};
-pub use config::{OffNacConfig, OnNacConfig, StepSize, ValidOffNacConfig, ValidOnNacConfig};
+pub use config::{
+    LearningConstants, OffNacConfig, OnNacConfig, StepSize, ValidOffNacConfig, ValidOnNacConfig,
+};
 pub use environment::{Environment, Step, StepInfo};
 pub use error::{ConfigError, NacError};
+pub use learner::Learner;
 pub use lstdq::{EpisodeEnd, LstdError, Par, RestartConvention};
 pub use off_nac::OffNac;
 pub use on_nac::OnNac;
 pub use policy::{Policy, logistic, softplus};
-pub use record::{EpisodeRecord, Iteration, NaturalGradient};
+pub use record::{CriticFailure, EpisodeRecord, Iteration, NaturalGradient};
 pub use softmax::LinearSoftmax;
 pub use start_weights::{StartWeightRule, StartWeights};
 pub use store::{RecordedTrajectory, Trajectory, TrajectoryStore};

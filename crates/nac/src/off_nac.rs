@@ -10,11 +10,12 @@ use crate::behaviour::draw_behaviour;
 use crate::collect::collect;
 use crate::estimate::Workspace;
 use crate::{
-    AllParameters, BlockSchedule, Environment, EpisodeRecord, Iteration, NacError, NaturalGradient,
-    Policy, SigmaSchedule, StartWeightRule, Trajectory, TrajectoryStore, ValidOffNacConfig,
+    AllParameters, BlockSchedule, Environment, EpisodeRecord, Iteration, Learner,
+    LearningConstants, NacError, NaturalGradient, Policy, SigmaSchedule, StartWeightRule,
+    Trajectory, TrajectoryStore, ValidOffNacConfig,
 };
 
-/// The off-NAC learner (Algorithm 2): call [`OffNac::run_episode`] once per learning
+/// The off-NAC learner (Algorithm 2): call [`Learner::run_episode`] once per learning
 /// episode l = 0, 1, 2, ...
 ///
 /// Per episode it draws the behaviour parameters Xi_l ~ N(theta_l, sigma_l^2 I) (line 3),
@@ -85,36 +86,9 @@ impl<P: Policy> OffNac<P> {
         self
     }
 
-    /// The current target parameters theta.
-    pub fn theta(&self) -> &[f64] {
-        &self.theta
-    }
-
-    /// Sets theta (for example to evaluate a policy, or to restart from saved parameters).
-    pub fn set_theta(&mut self, theta: &[f64]) -> Result<(), NacError> {
-        check_theta(&self.policy, theta)?;
-        self.theta.copy_from_slice(theta);
-        Ok(())
-    }
-
-    /// The policy family.
-    pub fn policy(&self) -> &P {
-        &self.policy
-    }
-
     /// The validated settings.
     pub fn config(&self) -> &ValidOffNacConfig {
         &self.config
-    }
-
-    /// The stored trajectories D^{1:K}.
-    pub fn store(&self) -> &TrajectoryStore {
-        &self.store
-    }
-
-    /// The index l of the next episode.
-    pub fn episode(&self) -> usize {
-        self.episode
     }
 
     /// Stores a trajectory collected elsewhere (see [`Trajectory::from_recorded`]) as D^1;
@@ -123,83 +97,6 @@ impl<P: Policy> OffNac<P> {
         self.set_start_weights(&mut trajectory)?;
         self.store.push(trajectory);
         Ok(())
-    }
-
-    /// One learning episode l of Algorithm 2 (lines 2-33), returning its record.
-    ///
-    /// On an error the learner stays usable: a failed collection stores nothing; a failed
-    /// improvement iteration keeps the stored trajectory and the updates of earlier
-    /// iterations.
-    pub fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
-    where
-        E: Environment<Observation = P::Observation>,
-        R: Rng,
-    {
-        let l = self.episode;
-        let clock = Instant::now();
-        // Line 3: Xi_l ~ N(theta_l, sigma_l^2 I).
-        let sigma = self.sigma_schedule.sigma(l);
-        if !(sigma.is_finite() && sigma >= 0.0) {
-            return Err(NacError::InvalidSigma { episode: l, sigma });
-        }
-        draw_behaviour(&self.theta, sigma, rng, &mut self.xi);
-        // Lines 4-8: generate the trajectory, reusing the buffers of the one dismissed last.
-        let mut trajectory = self.store.take_spare().unwrap_or_else(|| {
-            Trajectory::empty(
-                self.policy.encoding_dim(),
-                self.policy.value_dim(),
-                self.policy.parameter_dim(),
-            )
-        });
-        collect(
-            &self.policy,
-            env,
-            &self.xi,
-            sigma,
-            self.config.get().max_steps,
-            l,
-            self.last_terminal,
-            rng,
-            &mut trajectory,
-        )?;
-        // Line 9: start weights.
-        self.set_start_weights(&mut trajectory)?;
-        self.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
-        let mut record = EpisodeRecord {
-            episode: l,
-            steps: trajectory.len(),
-            started_fresh: trajectory.started_fresh(),
-            terminal: self.last_terminal,
-            total_reward: trajectory.total_reward(),
-            collisions: trajectory.collisions(),
-            successes: trajectory.successes(),
-            sigma,
-            behaviour_theta: self.xi.clone(),
-            theta: Vec::new(),
-            iterations: Vec::new(),
-            stored_trajectories: 0,
-            collect_time: clock.elapsed(),
-        };
-        // Lines 2 and 10: store as D^1, dismissing the oldest.
-        self.store.push(trajectory);
-        self.episode += 1;
-        record.stored_trajectories = self.store.len();
-
-        // Lines 11-32.
-        let settings = self.config.get();
-        if l >= settings.initial_trajectories {
-            for iteration in 0..settings.iterations {
-                let block = self.next_block(l, iteration, rng)?;
-                let gradient = self.estimate(block, l, iteration)?;
-                let step_factor = self.apply(&gradient, l, iteration)?;
-                record.iterations.push(Iteration {
-                    gradient,
-                    step_factor,
-                });
-            }
-        }
-        record.theta = self.theta.clone();
-        Ok(record)
     }
 
     /// The natural gradient at the current theta for the coordinates `block` from every
@@ -244,7 +141,7 @@ impl<P: Policy> OffNac<P> {
         episode: usize,
         iteration: usize,
     ) -> Result<f64, NacError> {
-        let factor = self.config.get().step_size.factor(&gradient.eta);
+        let factor = self.config.get().constants.step_size.factor(&gradient.eta);
         apply_step(&mut self.theta, gradient, factor, episode, iteration)?;
         Ok(factor)
     }
@@ -266,6 +163,122 @@ impl<P: Policy> OffNac<P> {
         std::mem::swap(&mut trajectory.start_weights, &mut g);
         self.start_weights = g;
         Ok(())
+    }
+}
+
+impl<P: Policy> Learner for OffNac<P> {
+    type Policy = P;
+
+    /// One learning episode l of Algorithm 2 (lines 2-33), returning its record.
+    ///
+    /// An iteration whose critic fails is recorded as [`Iteration::Held`] (theta unchanged)
+    /// and the next iteration runs. On an error the learner stays usable: a failed collection
+    /// stores nothing.
+    fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
+    where
+        E: Environment<Observation = P::Observation>,
+        R: Rng,
+    {
+        let l = self.episode;
+        let clock = Instant::now();
+        // Line 3: Xi_l ~ N(theta_l, sigma_l^2 I).
+        let sigma = self.sigma_schedule.sigma(l);
+        if !(sigma.is_finite() && sigma >= 0.0) {
+            return Err(NacError::InvalidSigma { episode: l, sigma });
+        }
+        draw_behaviour(&self.theta, sigma, rng, &mut self.xi);
+        // Lines 4-8: generate the trajectory, reusing the buffers of the one dismissed last.
+        let mut trajectory = self.store.take_spare().unwrap_or_else(|| {
+            Trajectory::empty(
+                self.policy.encoding_dim(),
+                self.policy.value_dim(),
+                self.policy.parameter_dim(),
+            )
+        });
+        collect(
+            &self.policy,
+            env,
+            &self.xi,
+            sigma,
+            self.config.get().constants.max_steps,
+            l,
+            self.last_terminal,
+            rng,
+            &mut trajectory,
+        )?;
+        // Line 9: start weights.
+        self.set_start_weights(&mut trajectory)?;
+        self.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
+        let mut record = EpisodeRecord {
+            episode: l,
+            steps: trajectory.len(),
+            started_fresh: trajectory.started_fresh(),
+            terminal: self.last_terminal,
+            total_reward: trajectory.total_reward(),
+            collisions: trajectory.collisions(),
+            successes: trajectory.successes(),
+            sigma,
+            behaviour_theta: self.xi.clone(),
+            theta: Vec::new(),
+            iterations: Vec::new(),
+            stored_trajectories: 0,
+            collect_time: clock.elapsed(),
+        };
+        // Lines 2 and 10: store as D^1, dismissing the oldest.
+        self.store.push(trajectory);
+        self.episode += 1;
+        record.stored_trajectories = self.store.len();
+
+        // Lines 11-32.
+        let settings = self.config.get();
+        if l >= settings.initial_trajectories {
+            for iteration in 0..settings.iterations {
+                let block = self.next_block(l, iteration, rng)?;
+                let outcome = match self.estimate(block.clone(), l, iteration) {
+                    Ok(gradient) => {
+                        let step_factor = self.apply(&gradient, l, iteration)?;
+                        Iteration::Stepped {
+                            gradient,
+                            step_factor,
+                        }
+                    }
+                    Err(NacError::Critic { source, .. }) => Iteration::Held {
+                        block,
+                        failure: source.into(),
+                    },
+                    Err(e) => return Err(e),
+                };
+                record.iterations.push(outcome);
+            }
+        }
+        record.theta = self.theta.clone();
+        Ok(record)
+    }
+
+    fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+
+    fn set_theta(&mut self, theta: &[f64]) -> Result<(), NacError> {
+        check_theta(&self.policy, theta)?;
+        self.theta.copy_from_slice(theta);
+        Ok(())
+    }
+
+    fn policy(&self) -> &P {
+        &self.policy
+    }
+
+    fn store(&self) -> &TrajectoryStore {
+        &self.store
+    }
+
+    fn constants(&self) -> &LearningConstants {
+        &self.config.get().constants
+    }
+
+    fn episode(&self) -> usize {
+        self.episode
     }
 }
 

@@ -1,15 +1,16 @@
-//! The on-policy NAC baseline (Peters and Schaal 2008, as RECONSTRUCTION.md describes it).
+//! The on-policy NAC baseline (Peters and Schaal 2008; `docs/actor.md` describes the form
+//! used here).
 
 use std::time::{Duration, Instant};
 
-use lstdq::{AdvantageTrajectory, EpisodeEnd, Statistics, StatisticsBuilder};
+use lstdq::{AdvantageTrajectory, EpisodeEnd, LstdError, Statistics, StatisticsBuilder};
 use rand::Rng;
 
 use crate::collect::collect;
 use crate::off_nac::{apply_step, check_theta};
 use crate::{
-    Environment, EpisodeRecord, Iteration, NacError, NaturalGradient, Policy, Trajectory,
-    ValidOnNacConfig,
+    Environment, EpisodeRecord, Iteration, Learner, LearningConstants, NacError, NaturalGradient,
+    Policy, Trajectory, TrajectoryStore, ValidOnNacConfig,
 };
 
 /// On-NAC: LSTD-Q(lambda) on samples of the current policy only, one update per episode.
@@ -19,13 +20,14 @@ use crate::{
 /// beta, A <- beta A + A_new, b <- beta b + b_new; solve [v; eta] = (A + delta I)^{-1} b;
 /// theta <- theta + alpha eta. With beta = 0 every gradient comes from one episode (unbiased,
 /// high variance); beta > 0 reuses old statistics computed under old policies (biased).
+/// Its [`Learner::store`] holds the last episode's trajectory only.
 pub struct OnNac<P: Policy> {
     policy: P,
     config: ValidOnNacConfig,
     theta: Vec<f64>,
     builder: StatisticsBuilder,
     statistics: Option<Statistics>,
-    trajectory: Trajectory,
+    store: TrajectoryStore,
     features: Vec<f64>,
     log_pi: Vec<f64>,
     episode: usize,
@@ -39,11 +41,7 @@ impl<P: Policy> OnNac<P> {
         let q = policy.value_dim() + policy.parameter_dim();
         Ok(Self {
             builder: StatisticsBuilder::new(q, config.lstd_params()),
-            trajectory: Trajectory::empty(
-                policy.encoding_dim(),
-                policy.value_dim(),
-                policy.parameter_dim(),
-            ),
+            store: TrajectoryStore::new(1),
             statistics: None,
             features: Vec::new(),
             log_pi: Vec::new(),
@@ -55,58 +53,19 @@ impl<P: Policy> OnNac<P> {
         })
     }
 
-    /// The current parameters theta.
-    pub fn theta(&self) -> &[f64] {
-        &self.theta
+    /// The validated settings.
+    pub fn config(&self) -> &ValidOnNacConfig {
+        &self.config
     }
 
-    /// The policy family.
-    pub fn policy(&self) -> &P {
-        &self.policy
-    }
-
-    /// The index of the next episode.
-    pub fn episode(&self) -> usize {
-        self.episode
-    }
-
-    /// The last episode's trajectory.
-    pub fn last_trajectory(&self) -> &Trajectory {
-        &self.trajectory
-    }
-
-    /// One episode: collect with pi_theta, update the forgetful statistics, solve, step.
-    pub fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
-    where
-        E: Environment<Observation = P::Observation>,
-        R: Rng,
-    {
-        let l = self.episode;
-        let settings = self.config.get().clone();
-        let clock = Instant::now();
-        collect(
-            &self.policy,
-            env,
-            &self.theta,
-            0.0,
-            settings.max_steps,
-            l,
-            self.last_terminal,
-            rng,
-            &mut self.trajectory,
-        )?;
-        let t_len = self.trajectory.len();
-        self.trajectory.start_weights.fill(0.0);
-        self.trajectory.start_weights[0] = 1.0;
-        self.last_terminal = self.trajectory.end() == EpisodeEnd::Terminal;
-        let collect_time = clock.elapsed();
-        self.episode += 1;
-
-        let critic_error = |source| NacError::Critic {
-            episode: l,
-            iteration: 0,
-            source,
-        };
+    /// Adds the newest trajectory's statistics to the forgetful ones and solves.
+    fn solve_newest(&mut self) -> Result<NaturalGradient, LstdError> {
+        let settings = self.config.get();
+        let trajectory = self
+            .store
+            .get(1)
+            .expect("the episode's trajectory was stored before the critic runs");
+        let t_len = trajectory.len();
         let clock = Instant::now();
         let n = self.policy.parameter_dim();
         let p = self.policy.value_dim();
@@ -114,8 +73,8 @@ impl<P: Policy> OnNac<P> {
         self.log_pi.resize(t_len, 0.0);
         self.policy.compatible_features_batch(
             &self.theta,
-            self.trajectory.encodings(),
-            self.trajectory.actions(),
+            trajectory.encodings(),
+            trajectory.actions(),
             0..n,
             &mut self.features,
             &mut self.log_pi,
@@ -125,26 +84,24 @@ impl<P: Policy> OnNac<P> {
         let clock = Instant::now();
         let view = AdvantageTrajectory::new(
             p,
-            self.trajectory.value_features(),
+            trajectory.value_features(),
             n,
             &self.features,
-            self.trajectory.rewards(),
-            self.trajectory.end(),
+            trajectory.rewards(),
+            trajectory.end(),
         );
         self.builder.finish();
-        self.builder.add_advantage(&view).map_err(critic_error)?;
+        self.builder.add_advantage(&view)?;
         let fresh = self.builder.finish();
         let statistics = match self.statistics.take() {
             None => fresh,
             Some(mut old) => {
-                old.scale(settings.forgetting).map_err(critic_error)?;
-                old.merge(&fresh).map_err(critic_error)?;
+                old.scale(settings.forgetting)?;
+                old.merge(&fresh)?;
                 old
             }
         };
-        let solution = statistics
-            .solve_with(&self.config.solve_options())
-            .map_err(critic_error);
+        let solution = statistics.solve_with(&self.config.solve_options());
         self.statistics = Some(statistics);
         let solution = solution?;
         let critic_time: Duration = clock.elapsed();
@@ -160,25 +117,104 @@ impl<P: Policy> OnNac<P> {
             recompute_time,
             critic_time,
         };
-        let step_factor = settings.step_size.factor(&gradient.eta);
-        apply_step(&mut self.theta, &gradient, step_factor, l, 0)?;
-        Ok(EpisodeRecord {
+        Ok(gradient)
+    }
+}
+
+impl<P: Policy> Learner for OnNac<P> {
+    type Policy = P;
+
+    /// One episode: collect with pi_theta, update the forgetful statistics, solve, step. A
+    /// critic failure is recorded as [`Iteration::Held`] and theta stays.
+    fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
+    where
+        E: Environment<Observation = P::Observation>,
+        R: Rng,
+    {
+        let l = self.episode;
+        let clock = Instant::now();
+        let mut trajectory = self.store.take_spare().unwrap_or_else(|| {
+            Trajectory::empty(
+                self.policy.encoding_dim(),
+                self.policy.value_dim(),
+                self.policy.parameter_dim(),
+            )
+        });
+        collect(
+            &self.policy,
+            env,
+            &self.theta,
+            0.0,
+            self.config.get().constants.max_steps,
+            l,
+            self.last_terminal,
+            rng,
+            &mut trajectory,
+        )?;
+        trajectory.start_weights.fill(0.0);
+        trajectory.start_weights[0] = 1.0;
+        self.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
+        let collect_time = clock.elapsed();
+        let mut record = EpisodeRecord {
             episode: l,
-            steps: t_len,
-            started_fresh: self.trajectory.started_fresh(),
+            steps: trajectory.len(),
+            started_fresh: trajectory.started_fresh(),
             terminal: self.last_terminal,
-            total_reward: self.trajectory.total_reward(),
-            collisions: self.trajectory.collisions(),
-            successes: self.trajectory.successes(),
+            total_reward: trajectory.total_reward(),
+            collisions: trajectory.collisions(),
+            successes: trajectory.successes(),
             sigma: 0.0,
-            behaviour_theta: self.trajectory.behaviour_theta().to_vec(),
-            theta: self.theta.clone(),
-            iterations: vec![Iteration {
-                gradient,
-                step_factor,
-            }],
+            behaviour_theta: trajectory.behaviour_theta().to_vec(),
+            theta: Vec::new(),
+            iterations: Vec::with_capacity(1),
             stored_trajectories: 1,
             collect_time,
-        })
+        };
+        self.store.push(trajectory);
+        self.episode += 1;
+
+        let iteration = match self.solve_newest() {
+            Ok(gradient) => {
+                let step_factor = self.config.get().constants.step_size.factor(&gradient.eta);
+                apply_step(&mut self.theta, &gradient, step_factor, l, 0)?;
+                Iteration::Stepped {
+                    gradient,
+                    step_factor,
+                }
+            }
+            Err(error) => Iteration::Held {
+                block: 0..self.policy.parameter_dim(),
+                failure: error.into(),
+            },
+        };
+        record.iterations.push(iteration);
+        record.theta = self.theta.clone();
+        Ok(record)
+    }
+
+    fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+
+    fn set_theta(&mut self, theta: &[f64]) -> Result<(), NacError> {
+        check_theta(&self.policy, theta)?;
+        self.theta.copy_from_slice(theta);
+        Ok(())
+    }
+
+    fn policy(&self) -> &P {
+        &self.policy
+    }
+
+    fn store(&self) -> &TrajectoryStore {
+        &self.store
+    }
+
+    fn constants(&self) -> &LearningConstants {
+        &self.config.get().constants
+    }
+
+    fn episode(&self) -> usize {
+        self.episode
     }
 }

@@ -1,11 +1,18 @@
-//! What the learners report: the natural-gradient estimate of one iteration and the
-//! per-episode record.
+//! What the learners report: the natural-gradient estimate of one iteration, the outcome of
+//! each policy-improvement iteration, and the per-episode record, the one type in which every
+//! layer above (the experiments, the run files, the figures) sees a learning episode.
+//!
+//! With the `serde` feature the record serialises, without its timings (results only); a
+//! critic failure is then written as its message (see [`CriticFailure`]).
 
 use std::ops::Range;
 use std::time::Duration;
 
+use lstdq::LstdError;
+
 /// One estimate of the natural gradient (Algorithm 2, lines 14-30).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct NaturalGradient {
     /// The block of theta it refers to.
     pub block: Range<usize>,
@@ -22,24 +29,98 @@ pub struct NaturalGradient {
     /// phi~_t in the trace (Algorithm 2, lines 20-23; c_t = prod_{m<=t} rho_m when g_0 = 1):
     /// between 1 and the number of stored steps.
     pub effective_steps: f64,
-    /// Time spent recomputing rho and the compatible features (lines 15-18).
+    /// Time spent recomputing rho and the compatible features (lines 15-18). Not serialised:
+    /// a record's file holds results only, so that a rerun writes the same bytes.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub recompute_time: Duration,
-    /// Time spent in the critic: building A and b and solving (lines 20-30).
+    /// Time spent in the critic: building A and b and solving (lines 20-30). Not serialised.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub critic_time: Duration,
 }
 
-/// One policy-improvement iteration (Algorithm 2, lines 14-31).
+/// Why a policy-improvement iteration held theta: the critic's error.
+///
+/// In memory `error` is the typed [`LstdError`] (match on `Singular`, `IllConditioned`, ...);
+/// `message` is its text. Only the message is serialised, so a record read back from a file
+/// has `error: None`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Iteration {
-    /// The estimate.
-    pub gradient: NaturalGradient,
-    /// The factor f of the step `theta[block] <- theta[block] + f eta` (alpha, or
-    /// alpha / |eta| for the normalised step).
-    pub step_factor: f64,
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct CriticFailure {
+    /// The critic's typed error (`None` only in a record read back from a file).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub error: Option<LstdError>,
+    /// The error's message.
+    pub message: String,
 }
 
-/// Everything an experiment plots about one learning episode.
+impl From<LstdError> for CriticFailure {
+    fn from(error: LstdError) -> Self {
+        Self {
+            message: error.to_string(),
+            error: Some(error),
+        }
+    }
+}
+
+/// The outcome of one policy-improvement iteration (Algorithm 2, lines 14-31).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum Iteration {
+    /// The critic solved and theta stepped: `theta[block] <- theta[block] + step_factor eta`.
+    Stepped {
+        /// The estimate.
+        gradient: NaturalGradient,
+        /// The factor f of the step (alpha, or alpha / |eta| for the normalised step).
+        step_factor: f64,
+    },
+    /// The critic failed (singular or ill-conditioned A, an overflowing trace, ...): theta
+    /// was held, and the learner went on with the next iteration.
+    Held {
+        /// The block the iteration was to train.
+        block: Range<usize>,
+        /// The critic's error.
+        failure: CriticFailure,
+    },
+}
+
+impl Iteration {
+    /// The block of theta the iteration trained or was to train.
+    pub fn block(&self) -> &Range<usize> {
+        match self {
+            Iteration::Stepped { gradient, .. } => &gradient.block,
+            Iteration::Held { block, .. } => block,
+        }
+    }
+
+    /// The estimate, when the critic solved.
+    pub fn gradient(&self) -> Option<&NaturalGradient> {
+        match self {
+            Iteration::Stepped { gradient, .. } => Some(gradient),
+            Iteration::Held { .. } => None,
+        }
+    }
+
+    /// The step factor, when theta stepped.
+    pub fn step_factor(&self) -> Option<f64> {
+        match self {
+            Iteration::Stepped { step_factor, .. } => Some(*step_factor),
+            Iteration::Held { .. } => None,
+        }
+    }
+
+    /// The critic's failure, when theta was held.
+    pub fn failure(&self) -> Option<&CriticFailure> {
+        match self {
+            Iteration::Stepped { .. } => None,
+            Iteration::Held { failure, .. } => Some(failure),
+        }
+    }
+}
+
+/// Everything an experiment records about one learning episode.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct EpisodeRecord {
     /// The episode index l (from 0).
     pub episode: usize,
@@ -61,34 +142,54 @@ pub struct EpisodeRecord {
     pub behaviour_theta: Vec<f64>,
     /// theta after this episode's updates.
     pub theta: Vec<f64>,
-    /// The policy-improvement iterations run (empty before K0 trajectories are stored).
+    /// The policy-improvement iterations run, in order (empty before K0 trajectories are
+    /// stored).
     pub iterations: Vec<Iteration>,
     /// The number of stored trajectories the iterations used.
     pub stored_trajectories: usize,
-    /// Time spent generating the trajectory.
+    /// Time spent generating the trajectory. Not serialised.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub collect_time: Duration,
 }
 
 impl EpisodeRecord {
-    /// eta of the last iteration, if any.
+    /// The estimate of the last iteration, if it solved.
+    pub fn last_gradient(&self) -> Option<&NaturalGradient> {
+        self.iterations.last().and_then(Iteration::gradient)
+    }
+
+    /// eta of the last iteration, if it solved.
     pub fn eta(&self) -> Option<&[f64]> {
-        self.iterations.last().map(|i| &i.gradient.eta[..])
+        self.last_gradient().map(|g| &g.eta[..])
     }
 
-    /// The effective number of trajectories of the last iteration, if any.
+    /// |eta| (Euclidean) of the last iteration, if it solved.
+    pub fn eta_norm(&self) -> Option<f64> {
+        self.eta()
+            .map(|eta| eta.iter().map(|x| x * x).sum::<f64>().sqrt())
+    }
+
+    /// The effective number of trajectories of the last iteration, if it solved.
     pub fn effective_sample_size(&self) -> Option<f64> {
-        self.iterations
-            .last()
-            .map(|i| i.gradient.effective_trajectories)
+        self.last_gradient().map(|g| g.effective_trajectories)
     }
 
-    /// Total time spent: collection plus every iteration's recomputation and critic.
+    /// The number of iterations whose critic failed, so that theta was held.
+    pub fn held_iterations(&self) -> usize {
+        self.iterations
+            .iter()
+            .filter(|i| i.failure().is_some())
+            .count()
+    }
+
+    /// Total time spent: collection plus every solved iteration's recomputation and critic.
     pub fn time_spent(&self) -> Duration {
         self.collect_time
             + self
                 .iterations
                 .iter()
-                .map(|i| i.gradient.recompute_time + i.gradient.critic_time)
+                .filter_map(Iteration::gradient)
+                .map(|g| g.recompute_time + g.critic_time)
                 .sum::<Duration>()
     }
 }

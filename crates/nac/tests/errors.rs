@@ -6,9 +6,10 @@ use std::ops::Range;
 
 use common::Chain;
 use nac::{
-    BlockSchedule, ConfigError, Environment, EpisodeEnd, Exploration, LinearSoftmax, NacError,
-    OffNac, OffNacConfig, OnNacConfig, Policy, RecordedTrajectory, SigmaSchedule, StartWeightRule,
-    Step, StepInfo, StepSize, Trajectory,
+    BlockSchedule, ConfigError, Environment, EpisodeEnd, Exploration, Iteration, Learner,
+    LearningConstants, LinearSoftmax, LstdError, NacError, OffNac, OffNacConfig, OnNacConfig,
+    Policy, RecordedTrajectory, SigmaSchedule, StartWeightRule, Step, StepInfo, StepSize,
+    Trajectory,
 };
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,11 +35,11 @@ fn invalid_off_nac_configurations() {
     assert_eq!(off(|c| c.iterations = 0), Err(ConfigError::ZeroIterations));
     for alpha in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         assert!(matches!(
-            off(|c| c.step_size = StepSize::Plain { alpha }),
+            off(|c| c.constants.step_size = StepSize::Plain { alpha }),
             Err(ConfigError::InvalidStepSize { .. })
         ));
         assert!(matches!(
-            off(|c| c.step_size = StepSize::Normalised { alpha }),
+            off(|c| c.constants.step_size = StepSize::Normalised { alpha }),
             Err(ConfigError::InvalidStepSize { .. })
         ));
     }
@@ -61,32 +62,47 @@ fn invalid_off_nac_configurations() {
     );
     for bad in [-0.01, 1.01, f64::NAN] {
         assert!(matches!(
-            off(|c| c.gamma = bad),
-            Err(ConfigError::InvalidGamma { .. })
+            off(|c| c.constants.gamma = bad),
+            Err(ConfigError::Critic(LstdError::InvalidParameter {
+                name: "gamma",
+                ..
+            }))
         ));
         assert!(matches!(
-            off(|c| c.lambda = bad),
-            Err(ConfigError::InvalidLambda { .. })
+            off(|c| c.constants.lambda = bad),
+            Err(ConfigError::Critic(LstdError::InvalidParameter {
+                name: "lambda",
+                ..
+            }))
         ));
     }
     assert!(
         off(|c| {
-            c.gamma = 0.0;
-            c.lambda = 1.0;
+            c.constants.gamma = 0.0;
+            c.constants.lambda = 1.0;
         })
         .is_ok()
     );
     for delta in [-1e-9, f64::NAN, f64::INFINITY] {
         assert!(matches!(
-            off(|c| c.delta = delta),
-            Err(ConfigError::InvalidDelta { .. })
+            off(|c| c.constants.delta = delta),
+            Err(ConfigError::Critic(LstdError::InvalidParameter {
+                name: "delta",
+                ..
+            }))
         ));
     }
-    assert!(off(|c| c.delta = 0.0).is_ok());
-    assert_eq!(off(|c| c.max_steps = 0), Err(ConfigError::ZeroMaxSteps));
+    assert!(off(|c| c.constants.delta = 0.0).is_ok());
+    assert_eq!(
+        off(|c| c.constants.max_steps = 0),
+        Err(ConfigError::ZeroMaxSteps)
+    );
     assert!(matches!(
-        off(|c| c.max_condition = 1.0),
-        Err(ConfigError::InvalidMaxCondition { .. })
+        off(|c| c.constants.max_condition = 1.0),
+        Err(ConfigError::Critic(LstdError::InvalidParameter {
+            name: "max_condition",
+            ..
+        }))
     ));
 }
 
@@ -107,22 +123,34 @@ fn invalid_on_nac_configurations() {
         Err(ConfigError::InvalidForgetting { .. })
     ));
     assert!(matches!(
-        on(|c| c.step_size = StepSize::Plain { alpha: 0.0 }),
+        on(|c| c.constants.step_size = StepSize::Plain { alpha: 0.0 }),
         Err(ConfigError::InvalidStepSize { .. })
     ));
     assert!(matches!(
-        on(|c| c.gamma = 2.0),
-        Err(ConfigError::InvalidGamma { .. })
+        on(|c| c.constants.gamma = 2.0),
+        Err(ConfigError::Critic(LstdError::InvalidParameter {
+            name: "gamma",
+            ..
+        }))
     ));
     assert!(matches!(
-        on(|c| c.lambda = -1.0),
-        Err(ConfigError::InvalidLambda { .. })
+        on(|c| c.constants.lambda = -1.0),
+        Err(ConfigError::Critic(LstdError::InvalidParameter {
+            name: "lambda",
+            ..
+        }))
     ));
     assert!(matches!(
-        on(|c| c.delta = -1.0),
-        Err(ConfigError::InvalidDelta { .. })
+        on(|c| c.constants.delta = -1.0),
+        Err(ConfigError::Critic(LstdError::InvalidParameter {
+            name: "delta",
+            ..
+        }))
     ));
-    assert_eq!(on(|c| c.max_steps = 0), Err(ConfigError::ZeroMaxSteps));
+    assert_eq!(
+        on(|c| c.constants.max_steps = 0),
+        Err(ConfigError::ZeroMaxSteps)
+    );
 }
 
 fn learner(config: OffNacConfig) -> OffNac<LinearSoftmax> {
@@ -225,7 +253,10 @@ impl Environment for Faulty {
 fn invalid_inputs_while_learning() {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let config = OffNacConfig {
-        max_steps: 20,
+        constants: LearningConstants {
+            max_steps: 20,
+            ..LearningConstants::default()
+        },
         ..OffNacConfig::default()
     };
     let valid = config.clone().validate().unwrap();
@@ -359,7 +390,10 @@ fn invalid_values_from_pluggable_rules() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut chain = Chain::new(8, 0.0);
     let config = OffNacConfig {
-        max_steps: 20,
+        constants: LearningConstants {
+            max_steps: 20,
+            ..LearningConstants::default()
+        },
         ..OffNacConfig::default()
     };
     let mut l = learner(config.clone()).with_sigma_schedule(Box::new(NegativeSigma));
@@ -381,16 +415,35 @@ fn invalid_values_from_pluggable_rules() {
 
     // A singular critic: delta = 0 and a value feature that is never active.
     let mut l = learner(OffNacConfig {
-        delta: 0.0,
+        constants: LearningConstants {
+            delta: 0.0,
+            ..config.constants.clone()
+        },
         ..config
     });
+    // The failure is recorded, theta is held, and the episode's record is kept.
+    let theta_before = l.theta().to_vec();
+    let record = l.run_episode(&mut chain, &mut rng).unwrap();
+    assert_eq!(record.iterations.len(), 1);
+    assert_eq!(record.held_iterations(), 1);
+    match &record.iterations[0] {
+        Iteration::Held { block, failure } => {
+            assert_eq!(*block, 0..7);
+            assert!(matches!(
+                failure.error,
+                Some(LstdError::Singular { .. } | LstdError::IllConditioned { .. })
+            ));
+            assert!(!failure.message.is_empty());
+        }
+        other => panic!("expected a held iteration, got {other:?}"),
+    }
+    assert_eq!(record.theta, theta_before);
+    assert_eq!(l.theta(), &theta_before[..]);
+    assert_eq!(l.store().len(), 1);
+    // The direct estimate reports the same failure as a typed error.
     assert!(matches!(
-        l.run_episode(&mut chain, &mut rng),
-        Err(NacError::Critic {
-            episode: 0,
-            iteration: 0,
-            ..
-        })
+        l.natural_gradient(0..7),
+        Err(NacError::Critic { iteration: 0, .. })
     ));
 }
 

@@ -5,7 +5,9 @@
 mod common;
 
 use common::Chain;
-use nac::{LinearSoftmax, OffNac, OffNacConfig, OnNac, OnNacConfig, StepSize};
+use nac::{
+    Learner, LearningConstants, LinearSoftmax, OffNac, OffNacConfig, OnNac, OnNacConfig, StepSize,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -19,14 +21,17 @@ const EPISODES: usize = 60;
 
 fn config(capacity: usize) -> OffNacConfig {
     OffNacConfig {
+        constants: LearningConstants {
+            step_size: StepSize::Normalised { alpha: 1.0 },
+            gamma: 0.99,
+            lambda: 0.5,
+            delta: 1e-2,
+            max_steps: 60,
+            ..LearningConstants::default()
+        },
         capacity,
         initial_trajectories: 0,
         iterations: 1,
-        step_size: StepSize::Normalised { alpha: 1.0 },
-        gamma: 0.99,
-        lambda: 0.5,
-        delta: 1e-2,
-        max_steps: 60,
         ..OffNacConfig::default()
     }
 }
@@ -100,13 +105,15 @@ fn on_nac_without_forgetting_is_off_nac_with_one_trajectory() {
     )
     .unwrap();
     let on_config = OnNacConfig {
-        step_size: StepSize::Normalised { alpha: 1.0 },
-        gamma: 0.99,
-        lambda: 0.5,
-        delta: 1e-2,
+        constants: LearningConstants {
+            step_size: StepSize::Normalised { alpha: 1.0 },
+            gamma: 0.99,
+            lambda: 0.5,
+            delta: 1e-2,
+            max_steps: 60,
+            ..LearningConstants::default()
+        },
         forgetting: 0.0,
-        max_steps: 60,
-        ..OnNacConfig::default()
     };
     let mut on = OnNac::new(
         policy,

@@ -6,7 +6,10 @@
 mod common;
 
 use common::FiniteMdp;
-use nac::{Exploration, LinearSoftmax, OffNac, OffNacConfig, OnNac, OnNacConfig, Policy, StepSize};
+use nac::{
+    Exploration, Learner, LearningConstants, LinearSoftmax, OffNac, OffNacConfig, OnNac,
+    OnNacConfig, Policy, StepSize,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -33,13 +36,16 @@ fn off_nac_estimate(episodes: usize, sigma: f64, seed: u64) -> (Vec<f64>, Vec<f6
     let (mut mdp, policy, theta) = setup();
     let (exact, _, _) = mdp.exact_natural_gradient(&policy, &theta);
     let config = OffNacConfig {
+        constants: LearningConstants {
+            gamma: 1.0,
+            lambda: 1.0,
+            delta: 0.0,
+            max_steps: 10_000,
+            ..LearningConstants::default()
+        },
         capacity: episodes,
         // l >= K0 never holds while collecting: theta stays fixed.
         initial_trajectories: episodes,
-        gamma: 1.0,
-        lambda: 1.0,
-        delta: 0.0,
-        max_steps: 10_000,
         exploration: Exploration::Constant { sigma },
         ..OffNacConfig::default()
     }
@@ -108,13 +114,15 @@ fn on_nac_without_forgetting_converges_to_the_exact_natural_gradient() {
     let (mut mdp, policy, theta) = setup();
     let (exact, _, _) = mdp.exact_natural_gradient(&policy, &theta);
     let config = OnNacConfig {
-        step_size: StepSize::Plain { alpha: 1e-12 },
-        gamma: 1.0,
-        lambda: 1.0,
-        delta: 0.0,
+        constants: LearningConstants {
+            step_size: StepSize::Plain { alpha: 1e-12 },
+            gamma: 1.0,
+            lambda: 1.0,
+            delta: 0.0,
+            max_steps: 10_000,
+            ..LearningConstants::default()
+        },
         forgetting: 1.0,
-        max_steps: 10_000,
-        ..OnNacConfig::default()
     }
     .validate()
     .unwrap();

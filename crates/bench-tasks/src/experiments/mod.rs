@@ -1,0 +1,26 @@
+//! The paper's experiments (section 4, Tables 1, 2 and 4): the catalogue of comparisons,
+//! the settings of each method, and one seeded learning run.
+//!
+//! - [`Experiment`] and [`Method`] ([`catalogue`](self)): which methods make up each table, the
+//!   paper's numbers, default runs and episodes, seed streams.
+//! - [`MethodSettings::paper`]: everything one run of a method needs. Where the paper gives a
+//!   number it is used; where it is silent (the step size alpha, the discount gamma, the
+//!   regulariser delta, on-NAC's forgetting factor beta, the initial tree parameters) the
+//!   choice is made here, once (`docs/reconstruction.md`; the learning constants and the
+//!   diagnosis behind them in `docs/learning.md`). The same step rule, alpha, gamma and delta
+//!   serve off-NAC and its baselines.
+//! - [`run`]: one learning run, a pure function of its settings and its seed.
+
+mod catalogue;
+mod runner;
+mod settings;
+
+pub use catalogue::{
+    Entry, Experiment, FigureRun, Method, PAPER_RUNS, PaperResult, SWEEP_SEED_STREAM, Scale,
+    run_seed,
+};
+pub use runner::{ExperimentError, RunOutcome, run};
+pub use settings::{
+    DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_DELTA, DEFAULT_GAMMA, InitialTheta, LearnerSettings,
+    MethodSettings, PolicyForm, initial_theta,
+};

@@ -1,0 +1,177 @@
+//! One seeded learning run of a method: theta_0, the learning episodes through the
+//! [`nac::Learner`] trait, the test of the final policy.
+
+use hier_policy::{CpgObservation, FlatCpgPolicy, HierarchicalCpgPolicy, LayerRelease};
+use nac::{EpisodeRecord, Learner, NacError, OffNac, OnNac, Policy};
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::{LearnerSettings, MethodSettings, PolicyForm, initial_theta};
+use crate::learning::{CrankEnvironment, Evaluation, evaluate};
+use crate::{CrankTask, TaskError};
+
+/// What can stop a run. A critic failure does not: it is recorded in the episode's
+/// [`EpisodeRecord`] as a held iteration.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// The task refused a setting or the simulator failed.
+    #[error(transparent)]
+    Task(#[from] TaskError),
+    /// The learner failed.
+    #[error(transparent)]
+    Learner(#[from] NacError),
+    /// A learner setting is invalid.
+    #[error(transparent)]
+    Config(#[from] nac::ConfigError),
+    /// The release schedule is invalid.
+    #[error(transparent)]
+    Release(#[from] hier_policy::ReleaseError),
+}
+
+/// The result of one learning run.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RunOutcome {
+    /// theta_0.
+    pub theta0: Vec<f64>,
+    /// The learning episodes, in order.
+    pub episodes: Vec<EpisodeRecord>,
+    /// The first episode with a pass.
+    pub first_pass: Option<usize>,
+    /// The test of the final policy.
+    pub evaluation: Evaluation,
+    /// Whether the test met the success criterion.
+    pub success: bool,
+}
+
+/// The seeds one run draws from its run seed: theta_0, the task's start states, the
+/// learner's random numbers, the test.
+fn derive_seeds(seed: u64) -> (ChaCha8Rng, u64, ChaCha8Rng, u64, ChaCha8Rng) {
+    let stream = |s: u64| {
+        let mut r = ChaCha8Rng::seed_from_u64(seed);
+        r.set_stream(s);
+        r
+    };
+    let theta_rng = stream(1);
+    let task_seed = stream(2).next_u64();
+    let learner_rng = stream(3);
+    let eval_seed = stream(4).next_u64();
+    let eval_rng = stream(5);
+    (theta_rng, task_seed, learner_rng, eval_seed, eval_rng)
+}
+
+/// Runs `settings` for `episodes` learning episodes from run seed `seed`, calling
+/// `on_episode` after each, then tests the final policy. A pure function of its arguments.
+pub fn run(
+    settings: &MethodSettings,
+    seed: u64,
+    episodes: usize,
+    on_episode: &mut dyn FnMut(&EpisodeRecord),
+) -> Result<RunOutcome, ExperimentError> {
+    match settings.policy {
+        PolicyForm::Flat4 => run_with(FlatCpgPolicy::four(), settings, seed, episodes, on_episode),
+        PolicyForm::Flat32 => run_with(
+            FlatCpgPolicy::thirty_two(),
+            settings,
+            seed,
+            episodes,
+            on_episode,
+        ),
+        PolicyForm::Hierarchical => run_with(
+            HierarchicalCpgPolicy::new(),
+            settings,
+            seed,
+            episodes,
+            on_episode,
+        ),
+    }
+}
+
+fn run_with<P>(
+    policy: P,
+    settings: &MethodSettings,
+    seed: u64,
+    episodes: usize,
+    on_episode: &mut dyn FnMut(&EpisodeRecord),
+) -> Result<RunOutcome, ExperimentError>
+where
+    P: Policy<Observation = CpgObservation> + Clone + Send + 'static,
+{
+    let (mut theta_rng, task_seed, mut rng, eval_seed, mut eval_rng) = derive_seeds(seed);
+    let theta0 = initial_theta(settings.policy, settings.initial, &mut theta_rng);
+    let mut env = CrankEnvironment::new(CrankTask::new(settings.task.clone(), task_seed)?);
+    let mut learn = |episodes_out: &mut Vec<EpisodeRecord>| -> Result<Vec<f64>, ExperimentError> {
+        match &settings.learner {
+            LearnerSettings::OffNac(c) => {
+                let mut learner = OffNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
+                if let Some((mu, sigma_h)) = &settings.release {
+                    let tree = HierarchicalCpgPolicy::new().tree();
+                    let release =
+                        LayerRelease::new(tree, c.initial_trajectories, mu.clone(), *sigma_h)?;
+                    learner = learner.with_block_schedule(Box::new(release));
+                }
+                drive(
+                    &mut learner,
+                    &mut env,
+                    &mut rng,
+                    episodes,
+                    on_episode,
+                    episodes_out,
+                )
+            }
+            LearnerSettings::OnNac(c) => {
+                let mut learner = OnNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
+                drive(
+                    &mut learner,
+                    &mut env,
+                    &mut rng,
+                    episodes,
+                    on_episode,
+                    episodes_out,
+                )
+            }
+        }
+    };
+    let mut records = Vec::with_capacity(episodes);
+    let theta = learn(&mut records)?;
+    let first_pass = records.iter().position(|r| r.successes > 0);
+    let evaluation = evaluate(
+        &policy,
+        &theta,
+        &settings.task,
+        eval_seed,
+        settings.passes_for_success,
+        settings.evaluation_steps,
+        &mut eval_rng,
+    )?;
+    let success = evaluation.passes >= settings.passes_for_success && !evaluation.contact;
+    Ok(RunOutcome {
+        theta0,
+        episodes: records,
+        first_pass,
+        evaluation,
+        success,
+    })
+}
+
+/// Runs `episodes` learning episodes of any learner; returns the final theta.
+fn drive<L, R>(
+    learner: &mut L,
+    env: &mut CrankEnvironment,
+    rng: &mut R,
+    episodes: usize,
+    on_episode: &mut dyn FnMut(&EpisodeRecord),
+    out: &mut Vec<EpisodeRecord>,
+) -> Result<Vec<f64>, ExperimentError>
+where
+    L: Learner,
+    L::Policy: Policy<Observation = CpgObservation>,
+    R: rand::Rng,
+{
+    for _ in 0..episodes {
+        let record = learner.run_episode(env, rng)?;
+        on_episode(&record);
+        out.push(record);
+    }
+    Ok(learner.theta().to_vec())
+}
