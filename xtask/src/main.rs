@@ -6,6 +6,7 @@ mod experiments;
 mod figures;
 mod pictures;
 mod plots;
+mod replay;
 mod store;
 mod summary;
 mod sweep;
@@ -116,6 +117,8 @@ enum Command {
         #[arg(long, default_value_t = 16_000)]
         steps: usize,
     },
+    /// An interactive replay of a rollout, or of a learning run, as one HTML file.
+    Replay(replay::ReplayArgs),
 }
 
 fn main() -> Result<()> {
@@ -127,6 +130,7 @@ fn main() -> Result<()> {
             sweep::sweep(&args.out, &scale_of(&args), args.seed, jobs_of(&args))
         }
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
+        Command::Replay(args) => replay::run(&args),
     }
 }
 

@@ -5,12 +5,13 @@
 //! and [`THETA_AFTER`] (section 4.2). [`WallAvoider`] is a hand-written controller that turns away from near
 //! walls; [`NeverTurn`] never sends an impulse.
 
-use crate::{CrankConfig, CrankTask, EpisodeEnd, TaskError};
+use crate::{CrankConfig, CrankTask, EpisodeEnd, Outcome, TaskError};
 use cpg_snake::{LinkPose, Observation, Point};
 use hier_policy::FlatCpgPolicy;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{PI, TAU};
+use std::ops::ControlFlow;
 
 pub use hier_policy::{THETA_AFTER, THETA_BEFORE};
 
@@ -122,6 +123,20 @@ pub struct RolloutSummary {
     pub bodies: Vec<(usize, Vec<LinkPose>)>,
 }
 
+/// What a rollout's observer sees: the task at the start (`step` 0, no outcome) and after
+/// each step `t` (with the action of step `t` and its outcome).
+#[derive(Debug, Clone, Copy)]
+pub struct RolloutStep<'a> {
+    /// Control steps taken so far.
+    pub step: usize,
+    /// The action of this step (`None` at the start).
+    pub action: Option<usize>,
+    /// What this step reported (`None` at the start).
+    pub outcome: Option<&'a Outcome>,
+    /// The task after the step: the robot's links, sensor and phase.
+    pub task: &'a CrankTask,
+}
+
 /// Runs `controller` in one long episode of `max_steps` from a start state of `config`
 /// (the task seeded with `seed`, the controller's generator with `seed + 1`), as in the
 /// paper's 13,000-step control task of figure 3. Under `WallRule::EndEpisode` the run stops at
@@ -135,6 +150,25 @@ pub fn rollout<C: Controller>(
     max_steps: usize,
     record: bool,
 ) -> Result<RolloutSummary, TaskError> {
+    rollout_with(config, seed, controller, max_steps, record, |_| {
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`rollout`], showing `observer` the task at the start and after every step; the rollout
+/// stops early when the observer returns `ControlFlow::Break` (after that step is counted).
+pub fn rollout_with<C, F>(
+    config: &CrankConfig,
+    seed: u64,
+    controller: &mut C,
+    max_steps: usize,
+    record: bool,
+    mut observer: F,
+) -> Result<RolloutSummary, TaskError>
+where
+    C: Controller,
+    F: FnMut(&RolloutStep<'_>) -> ControlFlow<()>,
+{
     let config = CrankConfig {
         episode_length: max_steps,
         ..config.clone()
@@ -155,6 +189,15 @@ pub fn rollout<C: Controller>(
     };
     if record {
         s.bodies.push((0, task.snake().link_poses()));
+    }
+    let start = RolloutStep {
+        step: 0,
+        action: None,
+        outcome: None,
+        task: &task,
+    };
+    if observer(&start).is_break() {
+        return Ok(s);
     }
     for t in 1..=max_steps {
         let a = controller.act(&obs, &mut rng);
@@ -184,7 +227,13 @@ pub fn rollout<C: Controller>(
             }
         }
         obs = out.observation;
-        if out.end.is_some() {
+        let view = RolloutStep {
+            step: t,
+            action: Some(a),
+            outcome: Some(&out),
+            task: &task,
+        };
+        if observer(&view).is_break() || out.end.is_some() {
             break;
         }
     }

@@ -89,3 +89,31 @@ fn a_hand_written_wall_avoider_passes_and_a_never_turning_robot_does_not() {
         "{never:?}"
     );
 }
+
+#[test]
+fn the_observer_sees_every_state_of_the_rollout_and_can_stop_it() {
+    use bench_tasks::calibration::rollout_with;
+    use std::ops::ControlFlow;
+    let config = CrankConfig::default();
+    let mut policy = PaperPolicy { theta: THETA_AFTER };
+    let full = rollout(&config, 2, &mut policy, 1500, true).unwrap();
+    let mut seen = Vec::new();
+    let stopped = rollout_with(&config, 2, &mut policy, 1500, true, |v| {
+        assert_eq!(v.action.is_some(), v.step > 0);
+        seen.push((v.step, v.task.snake().head(), v.action));
+        if v.step == 1000 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert_eq!(seen.len(), 1001);
+    assert_eq!(stopped.steps, 1000);
+    assert_eq!(stopped.trace[..], full.trace[..1000]);
+    for (k, (step, head, action)) in seen.iter().enumerate().skip(1) {
+        assert_eq!(*step, k);
+        assert_eq!(*head, full.trace[k - 1].head);
+        assert_eq!(*action, Some(full.trace[k - 1].action));
+    }
+}

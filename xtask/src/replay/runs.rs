@@ -1,0 +1,222 @@
+//! A learning run as the replay needs it. [`read_run`] is the one place that knows the run
+//! file's format (`store::RunRecord`); everything else in the replay uses [`RunView`].
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use bench_tasks::CrankConfig;
+use bench_tasks::experiments::{Method, MethodSettings, PolicyForm};
+
+use crate::store::RunRecord;
+
+/// One learning run: where it came from, its policy form and task, and its learning curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunView {
+    /// Experiment name (`table1`, ...).
+    pub experiment: String,
+    /// Method name (`off-nac`, ...).
+    pub method: String,
+    /// Run index.
+    pub run: usize,
+    /// The policy's form.
+    pub form: PolicyForm,
+    /// The task the method learned on (its start states matter for the replay).
+    pub task: CrankConfig,
+    /// The learning curve, one entry per episode.
+    pub episodes: Vec<EpisodeView>,
+}
+
+/// One learning episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeView {
+    /// Episode index, from 0.
+    pub episode: usize,
+    /// theta after the episode.
+    pub theta: Vec<f64>,
+    /// Average reward per step (figure 5a).
+    pub average_reward: f64,
+    /// Episodes since the last episode with a wall contact (figure 5c).
+    pub episodes_since_contact: usize,
+    /// Passes in the episode.
+    pub passes: usize,
+    /// Steps with a wall contact.
+    pub contacts: usize,
+}
+
+/// Reads the run file at `path` (written by `cargo xtask reproduce`).
+pub fn read_run(path: &Path) -> Result<RunView> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let r: RunRecord = serde_json::from_slice(&bytes)
+        .with_context(|| format!("{} is not a run file of `reproduce`", path.display()))?;
+    let method = Method::from_name(&r.method).with_context(|| {
+        format!(
+            "{}: unknown method {:?} (known: {})",
+            path.display(),
+            r.method,
+            Method::ALL.map(Method::name).join(", ")
+        )
+    })?;
+    let settings = MethodSettings::paper(method);
+    Ok(RunView {
+        experiment: r.experiment,
+        method: r.method,
+        run: r.run,
+        form: settings.policy,
+        task: settings.task,
+        episodes: r
+            .episodes
+            .into_iter()
+            .map(|e| EpisodeView {
+                episode: e.episode,
+                theta: e.theta,
+                average_reward: e.average_reward,
+                episodes_since_contact: e.episodes_since_contact,
+                passes: e.passes,
+                contacts: e.contacts,
+            })
+            .collect(),
+    })
+}
+
+/// The episodes a learning-curve page carries replays of: the first, the last, the first
+/// with a pass, and evenly spaced ones in between (each in the middle of the widest gap left),
+/// `count` in all: fewer when the run is shorter, more when those three alone exceed `count`.
+/// In order.
+pub fn replayed_episodes(run: &RunView, count: usize) -> Vec<usize> {
+    let n = run.episodes.len();
+    if n == 0 || count == 0 {
+        return Vec::new();
+    }
+    let mut chosen = vec![0, n - 1];
+    if let Some(p) = run.episodes.iter().position(|e| e.passes > 0) {
+        chosen.push(p);
+    }
+    chosen.sort_unstable();
+    chosen.dedup();
+    // Fill the largest gaps first, each at its middle.
+    while chosen.len() < count.min(n) {
+        let (gap, at) = chosen
+            .windows(2)
+            .map(|w| (w[1] - w[0], w[0]))
+            .max_by_key(|&(g, at)| (g, std::cmp::Reverse(at)))
+            .unwrap_or((0, 0));
+        if gap < 2 {
+            break;
+        }
+        chosen.push(at + gap / 2);
+        chosen.sort_unstable();
+    }
+    chosen
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::{EpisodeRow, Evaluation, RunRecord};
+
+    fn episode(episode: usize, passes: usize) -> EpisodeRow {
+        EpisodeRow {
+            episode,
+            steps: 3000,
+            started_fresh: true,
+            total_reward: -1.0,
+            average_reward: -1.0 / 3000.0,
+            contacts: 1,
+            passes,
+            episodes_since_contact: 0,
+            sigma: 0.0,
+            layer: None,
+            eta_norm: None,
+            effective_trajectories: None,
+            failed_iterations: 0,
+            theta: vec![episode as f64; 4],
+            leaf_theta: vec![],
+            seconds: 0.0,
+        }
+    }
+
+    fn record(method: &str, episodes: Vec<EpisodeRow>) -> RunRecord {
+        RunRecord {
+            experiment: "table1".into(),
+            method: method.into(),
+            run: 4,
+            seed: 1,
+            settings: serde_json::json!({}),
+            episodes,
+            first_pass_episode: None,
+            evaluation: Evaluation {
+                passes: 0,
+                contact: true,
+                steps: 10,
+            },
+            success: false,
+            seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_run_file_gives_its_form_task_and_curve() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run-004.json");
+        let r = record("hierarchical", (0..3).map(|e| episode(e, 0)).collect());
+        std::fs::write(&path, serde_json::to_vec(&r).unwrap()).unwrap();
+        let v = read_run(&path).unwrap();
+        assert_eq!(v.form, PolicyForm::Hierarchical);
+        assert_eq!(v.task, CrankConfig::experiment_4_3());
+        assert_eq!(v.run, 4);
+        assert_eq!(v.episodes.len(), 3);
+        assert_eq!(v.episodes[2].theta, vec![2.0; 4]);
+    }
+
+    #[test]
+    fn a_bad_run_file_says_what_is_wrong() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = read_run(&dir.path().join("nope.json")).unwrap_err();
+        assert!(format!("{missing:#}").contains("nope.json"), "{missing:#}");
+        let garbage = dir.path().join("g.json");
+        std::fs::write(&garbage, b"{\"x\": 1}").unwrap();
+        let e = read_run(&garbage).unwrap_err();
+        assert!(format!("{e:#}").contains("not a run file"), "{e:#}");
+        let unknown = dir.path().join("u.json");
+        std::fs::write(
+            &unknown,
+            serde_json::to_vec(&record("sarsa", vec![])).unwrap(),
+        )
+        .unwrap();
+        let e = read_run(&unknown).unwrap_err();
+        assert!(
+            format!("{e:#}").contains("unknown method \"sarsa\""),
+            "{e:#}"
+        );
+    }
+
+    #[test]
+    fn replayed_episodes_hold_the_ends_the_first_pass_and_spread_out() {
+        let run = |n: usize, pass: Option<usize>| RunView {
+            experiment: "table1".into(),
+            method: "off-nac".into(),
+            run: 0,
+            form: PolicyForm::Flat4,
+            task: CrankConfig::default(),
+            episodes: (0..n)
+                .map(|e| EpisodeView {
+                    episode: e,
+                    theta: vec![0.0; 4],
+                    average_reward: 0.0,
+                    episodes_since_contact: 0,
+                    passes: usize::from(Some(e) == pass),
+                    contacts: 0,
+                })
+                .collect(),
+        };
+        assert_eq!(
+            replayed_episodes(&run(100, None), 5),
+            vec![0, 24, 49, 74, 99]
+        );
+        let with_pass = replayed_episodes(&run(100, Some(37)), 4);
+        assert_eq!(with_pass, vec![0, 37, 68, 99]);
+        assert_eq!(replayed_episodes(&run(3, None), 8), vec![0, 1, 2]);
+        assert_eq!(replayed_episodes(&run(1, None), 8), vec![0]);
+        assert!(replayed_episodes(&run(0, None), 8).is_empty());
+    }
+}
