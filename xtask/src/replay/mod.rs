@@ -397,22 +397,10 @@ mod tests {
     fn run_files_give_their_policy_and_bad_episodes_are_named() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("run-000.json");
-        let mut v: serde_json::Value = serde_json::json!({
-            "experiment": "table1", "method": "off-nac", "run": 0, "seed": 1,
-            "settings": {}, "first_pass_episode": null, "success": false, "seconds": 0.0,
-            "evaluation": {"passes": 0, "contact": true, "steps": 1},
-            "episodes": []
-        });
-        let row = |e: usize, theta: [f64; 4]| {
-            serde_json::json!({
-                "episode": e, "steps": 3000, "started_fresh": true, "total_reward": -1.0,
-                "average_reward": -0.001, "contacts": 1, "passes": 0,
-                "episodes_since_contact": 0, "sigma": 0.0, "layer": null, "eta_norm": null,
-                "effective_trajectories": null, "theta": theta, "leaf_theta": [],
-                "seconds": 0.0
-            })
-        };
-        v["episodes"] = serde_json::json!([row(0, THETA_BEFORE), row(1, THETA_AFTER)]);
+        let mut rows = vec![runs::tests::episode(0, 0), runs::tests::episode(1, 0)];
+        rows[0].theta = THETA_BEFORE.to_vec();
+        rows[1].theta = THETA_AFTER.to_vec();
+        let v = runs::tests::record("off-nac", rows);
         std::fs::write(&path, serde_json::to_vec(&v).unwrap()).unwrap();
         let file = path.to_str().unwrap();
         // The final policy is theta_after: the same rollout as `replay after`.

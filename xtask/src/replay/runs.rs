@@ -39,8 +39,6 @@ pub struct EpisodeView {
     pub episodes_since_contact: usize,
     /// Passes in the episode.
     pub passes: usize,
-    /// Steps with a wall contact.
-    pub contacts: usize,
 }
 
 /// Reads the run file at `path` (written by `cargo xtask reproduce`).
@@ -72,7 +70,6 @@ pub fn read_run(path: &Path) -> Result<RunView> {
                 average_reward: e.average_reward,
                 episodes_since_contact: e.episodes_since_contact,
                 passes: e.passes,
-                contacts: e.contacts,
             })
             .collect(),
     })
@@ -110,11 +107,12 @@ pub fn replayed_episodes(run: &RunView, count: usize) -> Vec<usize> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::store::{EpisodeRow, Evaluation, RunRecord};
 
-    fn episode(episode: usize, passes: usize) -> EpisodeRow {
+    /// A run file's episode row with theta = (episode, episode, episode, episode).
+    pub(in crate::replay) fn episode(episode: usize, passes: usize) -> EpisodeRow {
         EpisodeRow {
             episode,
             steps: 3000,
@@ -135,7 +133,8 @@ mod tests {
         }
     }
 
-    fn record(method: &str, episodes: Vec<EpisodeRow>) -> RunRecord {
+    /// A run file's record of run 4 of `method` in Table 1.
+    pub(in crate::replay) fn record(method: &str, episodes: Vec<EpisodeRow>) -> RunRecord {
         RunRecord {
             experiment: "table1".into(),
             method: method.into(),
@@ -205,7 +204,6 @@ mod tests {
                     average_reward: 0.0,
                     episodes_since_contact: 0,
                     passes: usize::from(Some(e) == pass),
-                    contacts: 0,
                 })
                 .collect(),
         };
