@@ -39,6 +39,23 @@ pub fn joint_target(lambda: f64, i: usize, xi1: f64, xi2: f64, xi3: f64) -> f64 
     xi1 * (lambda + i as f64 * xi2 + xi3).cos()
 }
 
+/// Eq. 26 for every joint at once: `targets[j]` is the target of joint j (between link j and
+/// link j + 1, link 0 being the head), which eq. 26 numbers `i = n - j` from the tail, with
+/// `n = targets.len()`, so that the wave runs head to tail.
+///
+/// The cosines `xi1 cos(Lambda + i xi2 + xi3)` come from one rotation per joint instead of one
+/// `cos` call each: the same numbers as [`joint_target`] to within a few ulps.
+pub(crate) fn joint_targets(lambda: f64, xi1: f64, xi2: f64, xi3: f64, targets: &mut [f32]) {
+    let n_joints = targets.len();
+    let (s0, c0) = (lambda + xi3 + xi2).sin_cos();
+    let (sw, cw) = xi2.sin_cos();
+    let (mut re, mut im) = (c0, s0);
+    for i in 1..=n_joints {
+        targets[n_joints - i] = (xi1 * re) as f32;
+        (re, im) = (re * cw - im * sw, re * sw + im * cw);
+    }
+}
+
 /// `angle` wrapped into `[0, 2 pi)`, guarding against the rounding of `rem_euclid`, which can
 /// return exactly `2 pi` for a tiny negative input.
 pub fn wrap_angle(angle: f64) -> f64 {
@@ -56,6 +73,24 @@ mod tests {
         assert!(wrap_angle(-1e-18) < TAU);
         assert!((wrap_angle(-0.5) - (TAU - 0.5)).abs() < 1e-15);
         assert!((wrap_angle(7.0) - (7.0 - TAU)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn all_joint_targets_match_the_direct_formula() {
+        let (xi1, xi2, xi3) = (0.5, TAU / 9.0, 2.8);
+        let mut targets = [0.0_f32; 9];
+        for k in 0..50 {
+            let lambda = k as f64 * 0.13;
+            joint_targets(lambda, xi1, xi2, xi3, &mut targets);
+            for (j, &t) in targets.iter().enumerate() {
+                let direct = joint_target(lambda, 9 - j, xi1, xi2, xi3) as f32;
+                // A few f64 ulps of drift in the rotation vanish in the rounding to f32.
+                assert!(
+                    (t - direct).abs() <= 2.0 * f32::EPSILON,
+                    "{j}: {t} vs {direct}"
+                );
+            }
+        }
     }
 
     #[test]

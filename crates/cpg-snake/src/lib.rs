@@ -25,16 +25,25 @@
 //! # Ok::<(), cpg_snake::SnakeError>(())
 //! ```
 
+mod contact;
 mod cpg;
 mod error;
+mod fast_atan2;
+mod fingerprint;
+mod forces;
 mod geometry;
 mod params;
+mod pose;
+mod sensor;
 mod snake;
+mod snapshot;
+mod world;
 
 pub use cpg::{Cpg, joint_target, wrap_angle};
 pub use error::SnakeError;
 pub use geometry::{Point, Segment};
 pub use params::SnakeParams;
-pub use snake::{
-    LinkPose, Observation, SensorReading, Snake, Snapshot, StartPose, StepReport, sensor_reading,
-};
+pub use pose::{LinkPose, StartPose};
+pub use sensor::{Observation, SensorReading, sensor_reading};
+pub use snake::{Snake, StepReport};
+pub use snapshot::Snapshot;

@@ -4,6 +4,14 @@
 use crate::SnakeError;
 use std::f64::consts::PI;
 
+/// The most links a robot may have. The simulator keeps the joint targets of one control step
+/// in a fixed buffer of `MAX_LINKS - 1` entries, so that a step allocates nothing; the
+/// parameter check refuses more links than that buffer holds.
+pub(crate) const MAX_LINKS: usize = 64;
+
+/// The parameter check's message for `links`, spelled from [`MAX_LINKS`] (checked by a test).
+const LINKS_RANGE: &str = "must be in 2..=64";
+
 /// Physical, servo and CPG parameters of the snake robot.
 ///
 /// The defaults are the calibrated model of `docs/simulator.md`. Dimensions are the paper's
@@ -13,7 +21,7 @@ use std::f64::consts::PI;
 /// [`SnakeError::InvalidParameter`] for a value outside its range.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SnakeParams {
-    /// Number of rigid links (paper: 10). Joints = links - 1.
+    /// Number of rigid links (paper: 10), from 2 to 64. Joints = links - 1.
     pub links: usize,
     /// Link length along the body (m; paper: 0.15).
     pub link_length: f64,
@@ -130,11 +138,11 @@ impl SnakeParams {
                 })
             }
         }
-        if !(2..=64).contains(&self.links) {
+        if !(2..=MAX_LINKS).contains(&self.links) {
             return Err(SnakeError::InvalidParameter {
                 name: "links",
                 value: self.links as f64,
-                reason: "must be in 2..=64",
+                reason: LINKS_RANGE,
             });
         }
         if !(1..=1000).contains(&self.substeps) {
@@ -170,5 +178,29 @@ impl SnakeParams {
         non_negative("contact_margin", self.contact_margin)?;
         positive("max_speed", self.max_speed)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_links_bound_is_max_links_and_says_so() {
+        let with = |links| SnakeParams {
+            links,
+            ..SnakeParams::default()
+        };
+        assert_eq!(with(MAX_LINKS).validate(), Ok(()));
+        assert_eq!(with(2).validate(), Ok(()));
+        for bad in [1, MAX_LINKS + 1] {
+            match with(bad).validate() {
+                Err(SnakeError::InvalidParameter { name, reason, .. }) => {
+                    assert_eq!(name, "links");
+                    assert_eq!(reason, format!("must be in 2..={MAX_LINKS}"));
+                }
+                other => panic!("{bad} links: {other:?}"),
+            }
+        }
     }
 }

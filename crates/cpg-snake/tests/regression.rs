@@ -50,7 +50,7 @@ fn scene_hash(params: SnakeParams, steps: usize) -> u64 {
     };
     let mut snake = Snake::new(params, &walls, pose).unwrap();
     // Impulse bursts at irregular times, as a learned policy would send them.
-    let action = |t: usize| usize::from(t % 700 < 8 || t % 1300 < 3 || t % 211 == 0);
+    let action = |t: usize| usize::from(t % 700 < 8 || t % 1300 < 3 || t.is_multiple_of(211));
     let mut h = Fnv::new();
     for t in 0..steps {
         let report = snake.step(action(t)).unwrap();

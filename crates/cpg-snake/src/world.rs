@@ -1,0 +1,188 @@
+//! The rapier scene: building the walls and the jointed links, and reading the links' state.
+
+use crate::fast_atan2::atan2;
+use crate::geometry::{Point, Segment};
+use crate::pose::{StartPose, posture};
+use crate::{SnakeError, SnakeParams};
+use rapier2d::prelude::*;
+
+/// The collision group of the links: they meet walls, never each other.
+const ROBOT_GROUP: Group = Group::GROUP_1;
+/// The collision group of the walls: they meet links only.
+const WALL_GROUP: Group = Group::GROUP_2;
+
+/// The rapier state of one scene, with the handles of the links, head first.
+#[derive(Clone)]
+pub(crate) struct World {
+    pub(crate) islands: IslandManager,
+    pub(crate) broad_phase: BroadPhaseBvh,
+    pub(crate) narrow_phase: NarrowPhase,
+    pub(crate) bodies: RigidBodySet,
+    pub(crate) colliders: ColliderSet,
+    pub(crate) impulse_joints: ImpulseJointSet,
+    pub(crate) multibody_joints: MultibodyJointSet,
+    pub(crate) soft_bodies: SoftBodySet,
+    pub(crate) ccd_solver: CCDSolver,
+    pub(crate) links: Vec<RigidBodyHandle>,
+}
+
+/// Checks that every wall has finite end points and a length, and that there is at least one.
+pub(crate) fn check_walls(walls: &[Segment]) -> Result<(), SnakeError> {
+    if walls.is_empty() {
+        return Err(SnakeError::NoWalls);
+    }
+    for (index, w) in walls.iter().enumerate() {
+        if !w.a.is_finite() || !w.b.is_finite() {
+            return Err(SnakeError::InvalidWall {
+                index,
+                reason: "non-finite end point",
+            });
+        }
+        if w.length() <= 1e-9 {
+            return Err(SnakeError::InvalidWall {
+                index,
+                reason: "zero length",
+            });
+        }
+    }
+    Ok(())
+}
+
+impl World {
+    /// The walls as fixed segments and the links at rest in the posture of `pose`, joined by
+    /// revolute joints at their ends.
+    pub(crate) fn build(params: &SnakeParams, walls: &[Segment], pose: &StartPose) -> Self {
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut impulse_joints = ImpulseJointSet::new();
+        let wall_body = bodies.insert(RigidBodyBuilder::fixed());
+        for w in walls {
+            let c = ColliderBuilder::segment(
+                Vector::new(w.a.x as Real, w.a.y as Real),
+                Vector::new(w.b.x as Real, w.b.y as Real),
+            )
+            .friction(params.wall_friction as Real)
+            .restitution(0.0)
+            .collision_groups(InteractionGroups::new(
+                WALL_GROUP,
+                ROBOT_GROUP,
+                InteractionTestMode::And,
+            ));
+            colliders.insert_with_parent(c, wall_body, &mut bodies);
+        }
+        let hl = (0.5 * params.link_length) as Real;
+        let hw = (0.5 * params.link_width) as Real;
+        let area = (params.link_length * params.link_width) as Real;
+        let density = params.link_mass as Real / area;
+        let mut links = Vec::with_capacity(params.links);
+        for l in posture(params, pose) {
+            let rb = RigidBodyBuilder::dynamic()
+                .translation(Vector::new(l.centre.x as Real, l.centre.y as Real))
+                .rotation(l.angle as Real)
+                .can_sleep(false);
+            let h = bodies.insert(rb);
+            let c = ColliderBuilder::cuboid(hl, hw)
+                .density(density)
+                .friction(params.wall_friction as Real)
+                .restitution(0.0)
+                .collision_groups(InteractionGroups::new(
+                    ROBOT_GROUP,
+                    WALL_GROUP,
+                    InteractionTestMode::And,
+                ));
+            colliders.insert_with_parent(c, h, &mut bodies);
+            links.push(h);
+        }
+        for pair in links.windows(2) {
+            let joint = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(-hl, 0.0))
+                .local_anchor2(Vector::new(hl, 0.0))
+                .contacts_enabled(false);
+            impulse_joints.insert(pair[0], pair[1], joint, true);
+        }
+        Self {
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints,
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd_solver: CCDSolver::new(),
+            links,
+        }
+    }
+
+    /// One physics step of `integration.dt` with the forces already applied.
+    pub(crate) fn step(
+        &mut self,
+        pipeline: &mut PhysicsPipeline,
+        integration: &IntegrationParameters,
+    ) {
+        pipeline.step(
+            Vector::ZERO,
+            integration,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd_solver,
+            &(),
+            &(),
+        );
+    }
+
+    /// Centre of the link with handle `h`.
+    pub(crate) fn centre(&self, h: RigidBodyHandle) -> Point {
+        let t = self.bodies[h].translation();
+        Point::new(t.x as f64, t.y as f64)
+    }
+
+    /// Unit long axis of the link with handle `h`.
+    pub(crate) fn axis(&self, h: RigidBodyHandle) -> Point {
+        let r = self.bodies[h].rotation();
+        Point::new(r.re as f64, r.im as f64)
+    }
+
+    /// Centre of the head link.
+    pub(crate) fn head(&self) -> Point {
+        self.centre(self.links[0])
+    }
+
+    /// What is wrong with the links' state, if anything: a non-finite position or velocity, or
+    /// a speed above `max_speed`.
+    pub(crate) fn runaway(&self, max_speed: Real) -> Option<&'static str> {
+        for &h in &self.links {
+            let rb = &self.bodies[h];
+            let t = rb.translation();
+            let v = rb.linvel();
+            let w = rb.angvel();
+            if !(t.x.is_finite()
+                && t.y.is_finite()
+                && v.x.is_finite()
+                && v.y.is_finite()
+                && w.is_finite())
+            {
+                return Some("non-finite link position or velocity");
+            }
+            if v.length() > max_speed {
+                return Some("a link moves faster than max_speed");
+            }
+        }
+        None
+    }
+}
+
+/// Angle of `b` relative to `a`, in [-pi, pi].
+pub(crate) fn relative_angle(a: &RigidBody, b: &RigidBody) -> Real {
+    let ra = a.rotation();
+    let rb = b.rotation();
+    let re = ra.re * rb.re + ra.im * rb.im;
+    let im = ra.re * rb.im - ra.im * rb.re;
+    atan2(im as f64, re as f64) as Real
+}
