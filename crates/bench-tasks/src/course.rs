@@ -2,7 +2,7 @@
 
 use cpg_snake::{Point, Segment};
 
-/// The crank course read off the paper's figure 3 (RECONSTRUCTION.md), in metres.
+/// The crank course read off the paper's figure 3 (`docs/reconstruction.md`), in metres.
 ///
 /// - Left wall: (-1,-3) (-1,2) (1,4) (4,4) (5,5) (5,8).
 /// - Right wall: (1,-3) (1,1) (2,2) (5,2) (7,4) (7,8).

@@ -8,10 +8,10 @@ use std::f64::consts::FRAC_PI_2;
 ///
 /// The paper (section 4.1) puts the head link at a random x and a fixed y, "the body axis set
 /// to be perpendicular to the nearest wall's direction"; the figures show the robot starting
-/// along its corridor, so the heading is the corridor's direction (RECONSTRUCTION.md). The
-/// printed y values lost their minus signs: y = -1.37 and y = -1.13 are inside the first
-/// straight, where the figures start the robot. The CPG phase starts at 0, as in figure 4
-/// (cos Lambda = 1 at t = 0).
+/// along its corridor, so the heading is the corridor's direction. The printed y values lost
+/// their minus signs: y = -1.37 and y = -1.13 are inside the first straight, where the figures
+/// start the robot. The CPG phase starts at 0, as in figure 4 (cos Lambda = 1 at t = 0).
+/// `docs/reconstruction.md` gives the reasons.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StartDistribution {
     /// Experiments 4.1-4.2: head at x ~ U[-0.4, 0.4], y = -1.37, heading +y.

@@ -10,8 +10,8 @@ use rand_chacha::ChaCha8Rng;
 pub enum WallRule {
     /// The default and the paper's reading: running into a wall gives reward -1 and ends the
     /// episode; the robot "got stuck", so the next episode begins from a start state. Letting
-    /// the robot slide along the walls instead made the task trivial (RECONSTRUCTION.md): even
-    /// the policy before learning reached the exit that way.
+    /// the robot slide along the walls instead made the task trivial: even the policy before
+    /// learning reached the exit that way (`docs/reconstruction.md`).
     #[default]
     EndEpisode,
     /// Walls only deflect: reward -1 on every step in contact, the episode runs on. For
