@@ -135,7 +135,7 @@ fn recursive_inverse_keeps_learning_after_a_terminal_transition() {
     only_first.add(&t1).unwrap();
     let w_first = only_first.finish().solve(1e-3).unwrap().w;
     assert!(
-        rel_diff(&w_first, &w_all) > 1e-3,
+        rel_diff(&w_first, &w_all) > 1e-2,
         "the second trajectory must matter"
     );
 }

@@ -248,22 +248,5 @@ impl Mdp {
     }
 }
 
-/// Largest absolute difference relative to the largest absolute entry of `b` (at least 1e-300).
-pub fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
-    let scale = b.iter().fold(1e-300_f64, |m, v| m.max(v.abs()));
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
-        / scale
-}
-
-pub fn mat_vec(m: lstdq::MatRef<'_, f64>) -> Vec<f64> {
-    let mut out = Vec::with_capacity(m.nrows() * m.ncols());
-    for j in 0..m.ncols() {
-        for i in 0..m.nrows() {
-            out.push(m[(i, j)]);
-        }
-    }
-    out
-}
+/// The comparison helpers shared by every test suite of the workspace.
+pub use off_nac_tests::{mat_vec, rel_diff};
