@@ -9,10 +9,24 @@
 //! are the paper's claims about the whole method; `lstdq`'s own tests check its views, its
 //! errors and its regressions.
 //!
-//! This library holds the comparison helpers, so that every suite measures closeness the same
-//! way; `lstdq`'s tests use it as a dev-dependency. It depends on `faer` only.
+//! This library holds the helpers every suite shares, so that each measures closeness the same
+//! way ([`rel_diff`]) and runs its property tests reproducibly ([`seeded_config`]); `lstdq`'s
+//! tests use it as a dev-dependency. It depends on `faer` and `proptest` only.
 
 use faer::MatRef;
+use proptest::test_runner::{Config, RngSeed};
+
+/// A proptest configuration with `cases` cases drawn from the fixed seed `seed`, and no
+/// failure-persistence files: every run of a property test checks the same cases, so a
+/// failure reproduces and a pass cannot be luck of the day.
+pub fn seeded_config(cases: u32, seed: u64) -> Config {
+    Config {
+        cases,
+        failure_persistence: None,
+        rng_seed: RngSeed::Fixed(seed),
+        ..Config::default()
+    }
+}
 
 /// The norm-wise relative difference `max_i |a_i - b_i| / max_i |b_i|`: the largest
 /// difference measured against the size of the reference `b`.

@@ -23,22 +23,12 @@
 use hier_policy::{CpgObservation, FlatCpgPolicy, HierarchicalCpgPolicy};
 use lstdq::{AdvantageTrajectory, EpisodeEnd, LstdParams, SolveOptions, StatisticsBuilder};
 use nac::{OffNac, OffNacConfig, Policy, RecordedTrajectory, StartWeights, StepInfo, Trajectory};
-use off_nac_tests::rel_diff;
+use off_nac_tests::{rel_diff, seeded_config};
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
 use std::ops::Range;
-
-fn config(cases: u32, seed: u64) -> ProptestConfig {
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        rng_seed: RngSeed::Fixed(seed),
-        ..ProptestConfig::default()
-    }
-}
 
 /// The critic's constants of one case.
 #[derive(Debug, Clone, Copy)]
@@ -285,7 +275,7 @@ fn constants_strategy() -> impl Strategy<Value = Constants> {
 }
 
 proptest! {
-    #![proptest_config(config(32, 0x5eed_0003))]
+    #![proptest_config(seeded_config(32, 0x5eed_0003))]
 
     /// The flat CPG policy of eq. 28-30 (four parameters), any block of coordinates, one to
     /// eight stored trajectories against a capacity of one to six.
@@ -305,7 +295,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config(16, 0x5eed_0004))]
+    #![proptest_config(seeded_config(16, 0x5eed_0004))]
 
     /// The hierarchical CPG policy of eq. 31-32 (62 parameters), one tree layer as the block
     /// (section 3.2: the critic sees only the layer's compatible features).

@@ -6,27 +6,17 @@
 
 mod common;
 
-use common::{Chooser, Mdp, Path, mat_vec, rel_diff};
+use common::{Chooser, Mdp, Path, mat_vec, rel_diff, seeded_config};
 use lstdq::{
     AdvantageTrajectory, EpisodeEnd, LstdParams, QTrajectory, RestartConvention, Statistics,
     StatisticsBuilder,
 };
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// Enumeration stays below this many trajectories per expectation.
 const MAX_PATHS: usize = 30_000;
-
-fn config(cases: u32, seed: u64) -> ProptestConfig {
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        rng_seed: RngSeed::Fixed(seed),
-        ..ProptestConfig::default()
-    }
-}
 
 fn end_of(terminal: bool) -> EpisodeEnd {
     if terminal {
@@ -141,7 +131,7 @@ fn mdp_strategy() -> impl Strategy<Value = (u64, usize, usize, usize, usize, usi
 }
 
 proptest! {
-    #![proptest_config(config(40, 0x5eed_0001))]
+    #![proptest_config(seeded_config(40, 0x5eed_0001))]
 
     /// Proposition 1 (eq. 17): E_b[A-bar] = E_pi[A] and E_b[b-bar] = E_pi[b], relative 1e-9,
     /// for off-policy LSTDQ(lambda) and LSTD-Q(lambda) with g_0 = 1.
@@ -280,7 +270,7 @@ fn sampled_solution(
 }
 
 proptest! {
-    #![proptest_config(config(12, 0x5eed_0002))]
+    #![proptest_config(seeded_config(12, 0x5eed_0002))]
 
     /// Proposition 2: the off-policy solution from K behaviour trajectories approaches the
     /// exact solution w* = E_pi[A]^{-1} E_pi[b] as K grows. The behaviour is (pi + uniform)/2,

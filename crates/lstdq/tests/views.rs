@@ -8,6 +8,7 @@ use lstdq::{
     AdvantageTrajectory, EpisodeEnd, LstdParams, QTrajectory, RecursiveLstdq, RestartConvention,
     StatisticsBuilder, forward,
 };
+use off_nac_tests::seeded_config;
 use proptest::prelude::*;
 
 fn end_of(terminal: bool) -> EpisodeEnd {
@@ -27,7 +28,7 @@ fn restart_of(literal: bool) -> RestartConvention {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(seeded_config(64, 0x5eed_1001))]
 
     /// Appendix C: on a finite trajectory the backward view equals the forward view of
     /// eq. 15-16 and 20 to rounding (relative 1e-10 of the largest entry).

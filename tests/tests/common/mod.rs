@@ -249,4 +249,4 @@ impl Mdp {
 }
 
 /// The comparison helpers shared by every test suite of the workspace.
-pub use off_nac_tests::{mat_vec, rel_diff};
+pub use off_nac_tests::{mat_vec, rel_diff, seeded_config};
