@@ -9,6 +9,7 @@ use bench_tasks::experiments::{
 };
 use serde_json::json;
 
+use crate::resume::Expected;
 use crate::store::{RunRecord, load_runs};
 
 /// How large a reproduction is.
@@ -176,43 +177,104 @@ fn settings_json(
     Ok(value)
 }
 
-/// Runs one learning run and returns its record (the caller saves it).
-pub fn run_one(
+/// Everything that determines run `run` of `method` in `plan`.
+pub fn expected(
     plan: &ExperimentPlan,
-    method: &str,
+    method: &MethodPlan,
     run: usize,
-    seed: u64,
-    tick: &(dyn Fn() + Sync),
-) -> Result<RunRecord> {
-    let m = plan
-        .methods
-        .iter()
-        .find(|m| m.name == method)
-        .with_context(|| format!("no method {method} in {}", plan.name))?;
-    let (settings, episodes) = (&m.settings, plan.episodes);
-    let clock = std::time::Instant::now();
-    let outcome = ex::run(settings, seed, episodes, &mut |_| tick())?;
-    Ok(RunRecord {
+    master_seed: u64,
+    revision: &str,
+) -> Result<Expected> {
+    Ok(Expected {
         experiment: plan.name.to_string(),
-        method: method.to_string(),
+        method: method.name.clone(),
         run,
-        seed,
-        settings: settings_json(settings, plan.quick, episodes)?,
-        outcome,
-        seconds: clock.elapsed().as_secs_f64(),
+        master_seed,
+        seed: plan.run_seed(master_seed, run),
+        settings: settings_json(&method.settings, plan.quick, plan.episodes)?,
+        revision: revision.to_string(),
     })
 }
 
-/// Whether the runs already in `dir/experiment` were quick ones.
-pub fn recorded_quick(dir: &Path, experiment: Experiment) -> Result<bool> {
+/// Runs one learning run and returns its record (the caller saves it).
+pub fn run_one(
+    method: &MethodPlan,
+    episodes: usize,
+    expected: Expected,
+    tick: &(dyn Fn() + Sync),
+) -> Result<RunRecord> {
+    let outcome = ex::run(&method.settings, expected.seed, episodes, &mut |_| tick())?;
+    Ok(RunRecord {
+        experiment: expected.experiment,
+        method: expected.method,
+        run: expected.run,
+        master_seed: expected.master_seed,
+        seed: expected.seed,
+        settings: expected.settings,
+        revision: expected.revision,
+        outcome,
+    })
+}
+
+/// The plan of the runs of `experiment` already in `dir`, and their master seed: the scale
+/// (quick or not, episodes, runs) and the master seed are read from the run files, which must
+/// agree; `seed`, when given, must be theirs.
+pub fn plan_from_files(
+    dir: &Path,
+    experiment: Experiment,
+    seed: Option<u64>,
+) -> Result<(ExperimentPlan, u64)> {
+    let mut runs = Vec::new();
     for e in experiment.entries() {
-        if let Some(r) = load_runs(dir, experiment.name(), e.method.name())?.first() {
-            return Ok(r
-                .settings
-                .get("quick")
-                .and_then(|q| q.as_bool())
-                .unwrap_or(false));
-        }
+        runs.extend(load_runs(dir, experiment.name(), e.method.name())?);
     }
-    Ok(false)
+    let Some(first) = runs.first() else {
+        bail!(
+            "{}: no run files of {}",
+            dir.join(experiment.name()).display(),
+            experiment.name()
+        );
+    };
+    let scale_of = |r: &RunRecord| {
+        (
+            r.master_seed,
+            r.settings.get("quick").and_then(|q| q.as_bool()),
+            r.settings.get("episodes").and_then(|e| e.as_u64()),
+        )
+    };
+    let (master_seed, quick, episodes) = scale_of(first);
+    if let Some(r) = runs.iter().find(|r| scale_of(r) != scale_of(first)) {
+        bail!(
+            "{}: the run files disagree: {}/{} run {} has (master seed, quick, episodes) {:?}, {}/{} run {} has {:?}",
+            dir.join(experiment.name()).display(),
+            first.experiment,
+            first.method,
+            first.run,
+            scale_of(first),
+            r.experiment,
+            r.method,
+            r.run,
+            scale_of(r)
+        );
+    }
+    if let Some(s) = seed.filter(|&s| s != master_seed) {
+        bail!("--seed {s}, but the run files have master seed {master_seed}");
+    }
+    let (Some(quick), Some(episodes)) = (quick, episodes) else {
+        bail!(
+            "{}: a run file lacks its scale (quick, episodes)",
+            dir.display()
+        );
+    };
+    let runs_planned = runs.iter().map(|r| r.run + 1).max().unwrap_or(0);
+    let p = plan(
+        experiment,
+        &Scale {
+            quick,
+            runs: Some(runs_planned),
+            episodes: Some(episodes as usize),
+            overrides: Overrides::default(),
+        },
+    )?;
+    Ok((p, master_seed))
 }

@@ -7,9 +7,11 @@ mod figures;
 mod pictures;
 mod plots;
 mod replay;
+mod resume;
 mod store;
 mod summary;
 mod sweep;
+mod test_suite;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -21,6 +23,7 @@ use rayon::prelude::*;
 
 use bench_tasks::experiments::{Experiment, PAPER_RUNS};
 use experiments::{ExperimentPlan, Scale};
+use resume::Found;
 use store::Shard;
 
 /// Command line of the off-policy NAC reproduction.
@@ -80,10 +83,25 @@ struct RunArgs {
     /// Replace every method's regulariser delta (use a separate --out).
     #[arg(long)]
     delta: Option<f64>,
+    /// Recompute the runs whose files differ from the plan (other settings, seeds or code
+    /// revision) instead of stopping.
+    #[arg(long)]
+    recompute: bool,
+    /// Reuse run files that differ from the plan only in their code revision (when the change
+    /// since is known not to alter results).
+    #[arg(long)]
+    any_revision: bool,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run every test of the project: Rust, then Python, then the browser (or only the
+    /// stages named). This is the README's test command; `.ci/run` runs it.
+    Test {
+        /// Stages to run (default: all, in order).
+        #[arg(value_enum)]
+        stages: Vec<test_suite::Stage>,
+    },
     /// Run the paper's experiments and write tables and figures.
     Reproduce {
         /// Which experiment.
@@ -96,9 +114,10 @@ enum Command {
     Report {
         /// The output directory of earlier `reproduce` calls.
         dir: PathBuf,
-        /// The master seed to record (as given to reproduce).
-        #[arg(long, default_value_t = 2026)]
-        seed: u64,
+        /// The master seed the runs must have (default: the one recorded in the run files,
+        /// which must agree).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Sweep alpha and gamma for off-NAC and on-NAC on Table 1's task.
     Sweep {
@@ -125,11 +144,10 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Test { stages } => test_suite::run(&stages),
         Command::Reproduce { which, args } => reproduce(which, &args),
         Command::Report { dir, seed } => report(&dir, seed),
-        Command::Sweep { args } => {
-            sweep::sweep(&args.out, &scale_of(&args), args.seed, jobs_of(&args))
-        }
+        Command::Sweep { args } => sweep::sweep(&context_of(&args)?, &scale_of(&args)),
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
         Command::Replay(args) => replay::run(&args),
     }
@@ -148,16 +166,57 @@ fn scale_of(args: &RunArgs) -> Scale {
     }
 }
 
-fn jobs_of(args: &RunArgs) -> usize {
-    args.jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1)
+/// Where and how runs are computed: the command line's checks, done before any work.
+pub(crate) struct RunContext {
+    /// The output directory (exists and is writable).
+    pub out: PathBuf,
+    /// The master seed.
+    pub master_seed: u64,
+    /// Worker threads (at least 1).
+    pub jobs: usize,
+    /// The share of the runs.
+    pub shard: Shard,
+    /// The code revision, read once at the start.
+    pub revision: String,
+    /// Recompute runs whose files differ from the plan.
+    pub recompute: bool,
+    /// Reuse files that differ only in their revision.
+    pub any_revision: bool,
+}
+
+fn context_of(args: &RunArgs) -> Result<RunContext> {
+    let jobs = match args.jobs {
+        Some(0) => bail!("--jobs 0: at least one job is needed"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    check_writable(&args.out)?;
+    Ok(RunContext {
+        out: args.out.clone(),
+        master_seed: args.seed,
+        jobs,
+        shard: args.shard.unwrap_or(Shard::ALL),
+        revision: summary::git_revision(),
+        recompute: args.recompute,
+        any_revision: args.any_revision,
+    })
+}
+
+/// Creates `out` and writes and removes a probe file in it, so that an unwritable output
+/// directory stops the command before any run is computed.
+fn check_writable(out: &Path) -> Result<()> {
+    let probe = out.join(".write-probe");
+    store::write_atomic(&probe, b"probe")
+        .with_context(|| format!("the output directory {} is not writable", out.display()))?;
+    std::fs::remove_file(&probe).with_context(|| format!("removing {}", probe.display()))?;
+    Ok(())
 }
 
 fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
     let started = Instant::now();
     let scale = scale_of(args);
-    let shard = args.shard.unwrap_or(Shard::ALL);
+    let ctx = context_of(args)?;
+    let shard = ctx.shard;
     let experiments: &[Experiment] = match which {
         Which::Table1 | Which::Figures => &[Experiment::Table1],
         Which::Table2 => &[Experiment::Table2],
@@ -173,7 +232,7 @@ fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", "),
         args.out.display(),
-        jobs_of(args),
+        ctx.jobs,
         if shard == Shard::ALL {
             String::new()
         } else {
@@ -184,9 +243,9 @@ fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
         .iter()
         .map(|&e| experiments::plan(e, &scale))
         .collect::<Result<_>>()?;
-    run_plans(&args.out, &plans, args.seed, jobs_of(args), shard)?;
+    run_plans(&ctx, &plans)?;
     for plan in &plans {
-        let s = summary::write_summary(&args.out, plan, scale.quick, args.seed)?;
+        let s = summary::write_summary(&args.out, plan, args.seed)?;
         figures::learning_curves(&args.out, plan)?;
         print_summary(&s);
     }
@@ -226,13 +285,15 @@ fn print_summary(s: &summary::ExperimentSummary) {
 }
 
 /// Runs every unfinished run of every plan in the shard, in parallel, saving each at once.
-pub(crate) fn run_plans(
-    out: &Path,
-    plans: &[ExperimentPlan],
-    master_seed: u64,
-    jobs: usize,
-    shard: Shard,
-) -> Result<()> {
+/// First it inspects what the output folder holds: files that match the plan are reused,
+/// unreadable ones moved aside and recomputed, stale temporary files removed, and files of
+/// another plan stop the command (or, with `--recompute`, are recomputed).
+pub(crate) fn run_plans(ctx: &RunContext, plans: &[ExperimentPlan]) -> Result<()> {
+    let out = &ctx.out;
+    let stale = resume::remove_stale_temporaries(out)?;
+    if stale > 0 {
+        println!("removed {stale} temporary files of earlier processes that stopped");
+    }
     let multi = MultiProgress::new();
     let style = ProgressStyle::with_template(
         "{prefix:>8} [{bar:40}] {pos}/{len} episodes {msg} ({elapsed}, eta {eta})",
@@ -241,20 +302,39 @@ pub(crate) fn run_plans(
     .progress_chars("=> ");
     let mut work = Vec::new();
     let mut bars = Vec::new();
+    let mut differing = Vec::new();
     for (p, plan) in plans.iter().enumerate() {
         let mut todo = 0u64;
         let mut skipped = 0usize;
         for m in &plan.methods {
             for run in 0..plan.runs {
-                if !shard.contains(run) {
+                if !ctx.shard.contains(run) {
                     continue;
                 }
-                if store::is_finished(out, plan.name, &m.name, run) {
-                    skipped += 1;
-                    continue;
+                let expected = experiments::expected(plan, m, run, ctx.master_seed, &ctx.revision)?;
+                let path = store::run_path(out, plan.name, &m.name, run);
+                match resume::inspect(&path, &expected, ctx.any_revision) {
+                    Found::Reuse => {
+                        skipped += 1;
+                        continue;
+                    }
+                    Found::Missing => {}
+                    Found::Unreadable(why) => {
+                        let aside = resume::move_aside(&path)?;
+                        println!(
+                            "{}: unreadable ({why}); moved aside to {} and recomputed",
+                            path.display(),
+                            aside.display()
+                        );
+                    }
+                    Found::Differs(d) if !ctx.recompute => {
+                        differing.push(format!("{}: {}", path.display(), d.join("; ")));
+                        continue;
+                    }
+                    Found::Differs(_) => {}
                 }
                 todo += plan.episodes as u64;
-                work.push((p, m, run));
+                work.push((p, m, expected));
             }
         }
         let bar = multi.add(ProgressBar::new(todo));
@@ -265,19 +345,36 @@ pub(crate) fn run_plans(
         }
         bars.push(bar);
     }
+    if !differing.is_empty() {
+        for bar in &bars {
+            bar.finish_and_clear();
+        }
+        bail!(
+            "{} run files in {} were computed by another plan:\n{}\nUse another --out, --recompute to recompute them, or --any-revision if only the code revision differs and the change is known not to alter results",
+            differing.len(),
+            out.display(),
+            differing.join("\n")
+        );
+    }
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
+        .num_threads(ctx.jobs)
         .build()
         .context("building the thread pool")?;
     let results: Vec<Result<()>> = pool.install(|| {
         work.par_iter()
-            .map(|&(p, method, run)| {
-                let plan = &plans[p];
-                let seed = plan.run_seed(master_seed, run);
-                let bar = &bars[p];
-                let record = experiments::run_one(plan, &method.name, run, seed, &|| bar.inc(1))
-                    .with_context(|| format!("{} {} run {run}", plan.name, method.name))?;
-                store::save_run(out, &record, method.settings.policy)?;
+            .map(|(p, method, expected)| {
+                let plan = &plans[*p];
+                let bar = &bars[*p];
+                let (name, run) = (method.name.as_str(), expected.run);
+                let clock = Instant::now();
+                let record =
+                    experiments::run_one(method, plan.episodes, expected.clone(), &|| bar.inc(1))
+                        .with_context(|| format!("{} {name} run {run}", plan.name))?;
+                let timing = store::Timing {
+                    seconds: clock.elapsed().as_secs_f64(),
+                    jobs: ctx.jobs,
+                };
+                store::save_run(out, &record, method.settings.policy, &timing)?;
                 Ok(())
             })
             .collect()
@@ -296,7 +393,7 @@ pub(crate) fn run_plans(
     Ok(())
 }
 
-fn report(dir: &Path, seed: u64) -> Result<()> {
+fn report(dir: &Path, seed: Option<u64>) -> Result<()> {
     if !dir.is_dir() {
         bail!("{} is not a directory of results", dir.display());
     }
@@ -306,23 +403,15 @@ fn report(dir: &Path, seed: u64) -> Result<()> {
             continue;
         }
         any = true;
-        let quick = experiments::recorded_quick(dir, experiment)?;
-        let plan = experiments::plan(
-            experiment,
-            &Scale {
-                quick,
-                runs: None,
-                episodes: None,
-                overrides: experiments::Overrides::default(),
-            },
-        )?;
-        let s = summary::write_summary(dir, &plan, quick, seed)?;
+        let (plan, master_seed) = experiments::plan_from_files(dir, experiment, seed)?;
+        let s = summary::write_summary(dir, &plan, master_seed)?;
         figures::learning_curves(dir, &plan)?;
         print_summary(&s);
     }
     if !any {
         bail!(
-            "no experiment directories (table1, table2, table4) in {}",
+            "no experiment directories ({}) in {}",
+            Experiment::ALL.map(Experiment::name).join(", "),
             dir.display()
         );
     }

@@ -1,6 +1,8 @@
 //! Finished runs on disk: one JSON file and one CSV file per run, written to a temporary name
-//! and renamed, so that a run is either wholly there or not at all. A second call skips the
-//! runs that are there; `--shard I/N` takes every N-th run.
+//! and renamed, so that a run is either wholly there or not at all, and a timing file beside
+//! them. A run file holds everything that determines it (experiment, method, run index, seeds,
+//! every setting, the code revision) and results only, so that a rerun writes the same bytes;
+//! `resume` decides which files a reproduction may reuse. `--shard I/N` takes every N-th run.
 
 use std::fs;
 use std::io::Write;
@@ -22,15 +24,26 @@ pub struct RunRecord {
     pub method: String,
     /// Run index i.
     pub run: usize,
+    /// The master seed of the reproduction.
+    pub master_seed: u64,
     /// The run's seed, drawn from the master seed and i.
     pub seed: u64,
-    /// The settings the run used.
+    /// The settings the run used (the method's settings, the episodes, the quick flag).
     pub settings: serde_json::Value,
+    /// The git revision of the code that computed it (`-dirty` with uncommitted changes).
+    pub revision: String,
     /// theta_0, the learning episodes, the first pass, the test and its verdict.
     #[serde(flatten)]
     pub outcome: RunOutcome,
-    /// Seconds the run took; not part of the results.
+}
+
+/// How long a run took: written beside the run file (`run-NNN.timing.json`), never inside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Wall-clock seconds of the run.
     pub seconds: f64,
+    /// Worker threads of the reproduction that computed it.
+    pub jobs: usize,
 }
 
 /// Average reward per step of an episode (figure 5a).
@@ -77,9 +90,9 @@ pub fn run_path(out: &Path, experiment: &str, method: &str, run: usize) -> PathB
     method_dir(out, experiment, method).join(format!("run-{run:03}.json"))
 }
 
-/// Whether the run is already on disk.
-pub fn is_finished(out: &Path, experiment: &str, method: &str, run: usize) -> bool {
-    run_path(out, experiment, method, run).is_file()
+/// The timing file of one run.
+pub fn timing_path(out: &Path, experiment: &str, method: &str, run: usize) -> PathBuf {
+    method_dir(out, experiment, method).join(format!("run-{run:03}.timing.json"))
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
@@ -89,8 +102,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .context("a file path has a parent directory")?;
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let tmp = dir.join(format!(
-        ".{}.tmp-{}",
+        ".{}{TMP_MARK}{}-{}",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("file"),
+        host_name(),
         std::process::id()
     ));
     {
@@ -103,14 +117,44 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// What marks a temporary file: `.<name>.tmp-<host>-<pid>`.
+pub const TMP_MARK: &str = ".tmp-";
+
+/// This machine's name, for temporary files that shards on several machines write into one
+/// shared folder.
+pub fn host_name() -> String {
+    fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .ok()
+        .filter(|h| !h.is_empty() && !h.contains(['/', '-']))
+        .unwrap_or_else(|| "host".to_string())
+}
+
 /// Writes a finished run of a method with policy `policy`: its CSV first, then its JSON (the
-/// JSON marks the run finished).
-pub fn save_run(out: &Path, record: &RunRecord, policy: PolicyForm) -> Result<()> {
+/// JSON marks the run finished), then its timing.
+pub fn save_run(out: &Path, record: &RunRecord, policy: PolicyForm, timing: &Timing) -> Result<()> {
     let json_path = run_path(out, &record.experiment, &record.method, record.run);
     let csv_path = json_path.with_extension("csv");
     write_atomic(&csv_path, &episodes_csv(record, policy)?)?;
     write_atomic(&json_path, &serde_json::to_vec_pretty(record)?)?;
+    write_atomic(
+        &timing_path(out, &record.experiment, &record.method, record.run),
+        &serde_json::to_vec_pretty(timing)?,
+    )?;
     Ok(())
+}
+
+/// The seconds a run took, from its timing file (0 when there is none).
+pub fn run_seconds(out: &Path, record: &RunRecord) -> f64 {
+    fs::read(timing_path(
+        out,
+        &record.experiment,
+        &record.method,
+        record.run,
+    ))
+    .ok()
+    .and_then(|b| serde_json::from_slice::<Timing>(&b).ok())
+    .map_or(0.0, |t| t.seconds)
 }
 
 /// The learning curve as CSV, one row per episode, theta (and for the tree the leaf
@@ -172,30 +216,77 @@ pub fn episodes_csv(record: &RunRecord, policy: PolicyForm) -> Result<Vec<u8>> {
     Ok(w.into_inner()?)
 }
 
-/// Every finished run of one method, in run order.
-pub fn load_runs(out: &Path, experiment: &str, method: &str) -> Result<Vec<RunRecord>> {
+/// The run index of a run file's name `run-NNN.json` (any number of digits); `None` for every
+/// other name (CSV and timing files, backups such as `run-000-backup.json`, temporary files).
+pub fn run_index_of(name: &str) -> Option<usize> {
+    let digits = name.strip_prefix("run-")?.strip_suffix(".json")?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// The run files of one method directory by their names, in run order: `(run index, path)`.
+/// Two files naming the same run (`run-000.json` and `run-0000.json`) are an error.
+pub fn run_files(out: &Path, experiment: &str, method: &str) -> Result<Vec<(usize, PathBuf)>> {
     let dir = method_dir(out, experiment, method);
-    let mut runs = Vec::new();
+    let mut files = Vec::new();
     if !dir.is_dir() {
-        return Ok(runs);
+        return Ok(files);
     }
-    let mut paths: Vec<PathBuf> = fs::read_dir(&dir)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension().is_some_and(|x| x == "json")
-                && p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.starts_with("run-"))
-        })
-        .collect();
-    paths.sort();
-    for p in paths {
-        let bytes = fs::read(&p).with_context(|| format!("reading {}", p.display()))?;
-        let record: RunRecord =
-            serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", p.display()))?;
-        runs.push(record);
+    for entry in fs::read_dir(&dir).with_context(|| format!("listing {}", dir.display()))? {
+        let path = entry?.path();
+        if let Some(run) = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(run_index_of)
+        {
+            files.push((run, path));
+        }
     }
-    Ok(runs)
+    files.sort();
+    for pair in files.windows(2) {
+        if pair[0].0 == pair[1].0 {
+            bail!(
+                "{} and {} are both run {}: remove one",
+                pair[0].1.display(),
+                pair[1].1.display(),
+                pair[0].0
+            );
+        }
+    }
+    Ok(files)
+}
+
+/// Reads one run file and checks that it is the run its place says it is.
+pub fn read_run(path: &Path, experiment: &str, method: &str, run: usize) -> Result<RunRecord> {
+    let bytes = fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let record: RunRecord =
+        serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", path.display()))?;
+    if (
+        record.experiment.as_str(),
+        record.method.as_str(),
+        record.run,
+    ) != (experiment, method, run)
+    {
+        bail!(
+            "{} holds run {} of {}/{}, not run {run} of {experiment}/{method}: a copied or misplaced file",
+            path.display(),
+            record.run,
+            record.experiment,
+            record.method
+        );
+    }
+    Ok(record)
+}
+
+/// Every finished run of one method, in run order. Files that are not named `run-NNN.json`
+/// are not runs; an unreadable file, a duplicate or a file in the wrong place is an error.
+pub fn load_runs(out: &Path, experiment: &str, method: &str) -> Result<Vec<RunRecord>> {
+    run_files(out, experiment, method)?
+        .into_iter()
+        .map(|(run, path)| read_run(&path, experiment, method, run))
+        .collect()
 }
 
 /// A share of the runs: `--shard I/N` takes the runs i with i mod N = I - 1.
@@ -293,8 +384,10 @@ mod tests {
             experiment: "table1".into(),
             method: "off-nac".into(),
             run: 0,
+            master_seed: 2026,
             seed: 7,
             settings: serde_json::json!({"quick": true}),
+            revision: "abc".into(),
             outcome: RunOutcome {
                 theta0: vec![1.0, 2.0],
                 episodes: vec![episode],
@@ -306,7 +399,6 @@ mod tests {
                 },
                 success: false,
             },
-            seconds: 0.5,
         };
         let back: RunRecord =
             serde_json::from_slice(&serde_json::to_vec(&record).unwrap()).unwrap();

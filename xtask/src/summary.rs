@@ -3,13 +3,13 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use serde::Serialize;
 
 use crate::experiments::ExperimentPlan;
 use bench_tasks::experiments::{PAPER_RUNS, PaperResult};
 
-use crate::store::{RunRecord, average_reward, load_runs, write_atomic};
+use crate::store::{self, RunRecord, average_reward, load_runs, write_atomic};
 
 /// What one method achieved over its finished runs.
 #[derive(Debug, Clone, Serialize)]
@@ -37,7 +37,12 @@ pub struct MethodSummary {
 }
 
 /// Summarises the runs of one method.
-pub fn summarise(method: &str, runs: &[RunRecord], paper: PaperResult) -> MethodSummary {
+pub fn summarise(
+    method: &str,
+    runs: &[RunRecord],
+    paper: PaperResult,
+    seconds: f64,
+) -> MethodSummary {
     let firsts: Vec<usize> = runs.iter().filter_map(|r| r.outcome.first_pass).collect();
     let n = firsts.len() as f64;
     let mean = (!firsts.is_empty()).then(|| firsts.iter().sum::<usize>() as f64 / n);
@@ -65,7 +70,7 @@ pub fn summarise(method: &str, runs: &[RunRecord], paper: PaperResult) -> Method
         final_average_reward: (!finals.is_empty())
             .then(|| finals.iter().sum::<f64>() / finals.len() as f64),
         paper,
-        seconds: runs.iter().map(|r| r.seconds).sum(),
+        seconds,
     }
 }
 
@@ -80,8 +85,13 @@ pub struct ExperimentSummary {
     pub quick: bool,
     /// Master seed.
     pub master_seed: u64,
-    /// Git revision of the code that ran.
+    /// The code revisions the runs were computed by (from their files; `-dirty` marks a tree
+    /// with uncommitted changes).
     pub git_revision: String,
+    /// Whether runs of the plan are missing (a partial summary).
+    pub partial: bool,
+    /// The missing runs: method and run index.
+    pub missing: Vec<(String, usize)>,
     /// Settings per method (from the first finished run).
     pub settings: Vec<(String, serde_json::Value)>,
     /// Seeds per method and run.
@@ -91,29 +101,66 @@ pub struct ExperimentSummary {
 }
 
 /// Reads the finished runs of `plan` under `out` and writes `summary.json` and `summary.md`.
+/// Only the plan's runs count (run files beyond its number of runs are left out); each must
+/// have the plan's seeds, and the runs of a method must share their settings. Runs still
+/// missing make the summary partial, and it names them.
 pub fn write_summary(
     out: &Path,
     plan: &ExperimentPlan,
-    quick: bool,
     master_seed: u64,
 ) -> Result<ExperimentSummary> {
     let mut methods = Vec::new();
     let mut settings = Vec::new();
     let mut seeds = Vec::new();
+    let mut missing = Vec::new();
+    let mut revisions = std::collections::BTreeSet::new();
     for m in &plan.methods {
-        let runs = load_runs(out, plan.name, &m.name)?;
+        let runs: Vec<RunRecord> = load_runs(out, plan.name, &m.name)?
+            .into_iter()
+            .filter(|r| r.run < plan.runs)
+            .collect();
+        for r in &runs {
+            let seed = plan.run_seed(master_seed, r.run);
+            if (r.master_seed, r.seed) != (master_seed, seed) {
+                bail!(
+                    "{}: master seed {} and run seed {}, but the plan's run {} has {master_seed} and {seed}",
+                    store::run_path(out, plan.name, &m.name, r.run).display(),
+                    r.master_seed,
+                    r.seed,
+                    r.run
+                );
+            }
+            if r.settings != runs[0].settings {
+                bail!(
+                    "{}/{}: runs {} and {} were computed with different settings",
+                    plan.name,
+                    m.name,
+                    runs[0].run,
+                    r.run
+                );
+            }
+            revisions.insert(r.revision.clone());
+        }
         if let Some(first) = runs.first() {
             settings.push((m.name.clone(), first.settings.clone()));
         }
+        missing.extend(
+            (0..plan.runs)
+                .filter(|i| !runs.iter().any(|r| r.run == *i))
+                .map(|i| (m.name.clone(), i)),
+        );
         seeds.extend(runs.iter().map(|r| (m.name.clone(), r.run, r.seed)));
-        methods.push(summarise(&m.name, &runs, m.paper));
+        let seconds = runs.iter().map(|r| store::run_seconds(out, r)).sum();
+        methods.push(summarise(&m.name, &runs, m.paper, seconds));
     }
     let summary = ExperimentSummary {
         experiment: plan.name.to_string(),
         title: plan.title.to_string(),
-        quick,
+        quick: plan.quick,
         master_seed,
-        git_revision: git_revision(),
+        git_revision: revisions.into_iter().collect::<Vec<_>>().join(", "),
+        partial: !missing.is_empty(),
+        missing,
         settings,
         seeds,
         methods,
@@ -135,6 +182,18 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 pub fn markdown(s: &ExperimentSummary, plan: &ExperimentPlan) -> String {
     let mut md = String::new();
     md.push_str(&format!("# {}: {}\n\n", s.experiment, s.title));
+    if s.partial {
+        let names: Vec<String> = s
+            .missing
+            .iter()
+            .map(|(m, r)| format!("{m} run {r}"))
+            .collect();
+        md.push_str(&format!(
+            "**Partial summary**: {} of the plan's runs are missing ({}).\n\n",
+            names.len(),
+            names.join(", ")
+        ));
+    }
     if s.quick {
         md.push_str("**Quick reproduction**: fewer runs and episodes than the paper; the numbers are indicative only.\n\n");
     }
@@ -164,7 +223,7 @@ pub fn markdown(s: &ExperimentSummary, plan: &ExperimentPlan) -> String {
         ));
     }
     md.push_str(&format!(
-        "\nMaster seed {}, git revision `{}`. Settings per method are in `summary.json`.\n",
+        "\nMaster seed {}, git revision of the runs `{}`. Settings per method are in `summary.json`.\n",
         s.master_seed, s.git_revision
     ));
     md

@@ -1,15 +1,14 @@
 //! `cargo xtask sweep`: how Table 1's conclusion depends on alpha and gamma. Both methods get
 //! the same grid, so the tuning budget of the baseline equals ours.
 
-use std::path::Path;
-
 use anyhow::Result;
 use bench_tasks::experiments::{
     FigureRun, Method, MethodSettings, PaperResult, SWEEP_SEED_STREAM, Scale as RunsAndEpisodes,
 };
 
+use crate::RunContext;
 use crate::experiments::{ExperimentPlan, MethodPlan, Scale, custom_plan};
-use crate::store::{Shard, write_atomic};
+use crate::store::write_atomic;
 use crate::summary::summarise;
 
 /// The grid.
@@ -56,7 +55,8 @@ pub fn sweep_plan(scale: &Scale) -> ExperimentPlan {
 }
 
 /// Runs the sweep and writes `sweep/summary.md`.
-pub fn sweep(out: &Path, scale: &Scale, seed: u64, jobs: usize) -> Result<()> {
+pub fn sweep(ctx: &RunContext, scale: &Scale) -> Result<()> {
+    let (out, seed) = (ctx.out.as_path(), ctx.master_seed);
     let plan = sweep_plan(scale);
     println!(
         "sweep: {} settings x {} runs x {} episodes{}",
@@ -65,7 +65,7 @@ pub fn sweep(out: &Path, scale: &Scale, seed: u64, jobs: usize) -> Result<()> {
         plan.episodes,
         if scale.quick { " [quick]" } else { "" }
     );
-    crate::run_plans(out, std::slice::from_ref(&plan), seed, jobs, Shard::ALL)?;
+    crate::run_plans(ctx, std::slice::from_ref(&plan))?;
     let mut md = format!(
         "# Sweep of alpha and gamma (Table 1's task){}\n\n{} runs per setting, {} episodes, master seed {seed}. Normalised steps of length alpha for both methods; delta and beta at their defaults.\n\n| method | alpha | gamma | successful runs | runs with a pass | mean first pass |\n| --- | --- | --- | --- | --- | --- |\n",
         if scale.quick { " [quick]" } else { "" },
@@ -74,7 +74,8 @@ pub fn sweep(out: &Path, scale: &Scale, seed: u64, jobs: usize) -> Result<()> {
     );
     for m in &plan.methods {
         let runs = crate::store::load_runs(out, plan.name, &m.name)?;
-        let s = summarise(&m.name, &runs, m.paper);
+        let seconds = runs.iter().map(|r| crate::store::run_seconds(out, r)).sum();
+        let s = summarise(&m.name, &runs, m.paper, seconds);
         let (method, rest) = m.name.split_once("_alpha").unwrap_or((&m.name, ""));
         let (alpha, gamma) = rest.split_once("_gamma").unwrap_or((rest, ""));
         md.push_str(&format!(

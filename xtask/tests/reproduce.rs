@@ -31,13 +31,6 @@ fn tiny(out: &Path, jobs: &str, extra: &[&str]) {
     xtask(&args);
 }
 
-/// The results of a run file, without its timings.
-fn results(path: &Path) -> serde_json::Value {
-    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
-    v["seconds"] = serde_json::json!(0);
-    v
-}
-
 #[test]
 fn tiny_reproduction_writes_resumes_and_ignores_jobs() {
     let dir = tempfile::tempdir().unwrap();
@@ -97,12 +90,22 @@ fn tiny_reproduction_writes_resumes_and_ignores_jobs() {
         for run in 0..2 {
             let a = one.join(format!("table1/{method}/run-{run:03}.json"));
             let b = two.join(format!("table1/{method}/run-{run:03}.json"));
-            assert_eq!(results(&a), results(&b), "{method} run {run}");
+            // Run files hold results only: byte-identical whatever the number of jobs.
+            assert_eq!(
+                std::fs::read(&a).unwrap(),
+                std::fs::read(&b).unwrap(),
+                "{method} run {run}"
+            );
         }
     }
 
     // `report` merges what is there: it writes the summary anew.
     std::fs::remove_file(one.join("table1/summary.md")).unwrap();
-    xtask(&["report", one.to_str().unwrap(), "--seed", "11"]);
+    xtask(&["report", one.to_str().unwrap()]);
     assert!(one.join("table1/summary.md").is_file());
+    // `report` takes the master seed from the run files.
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(one.join("table1/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["master_seed"], 11);
+    assert_eq!(summary["partial"], false);
 }

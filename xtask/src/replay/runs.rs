@@ -141,8 +141,10 @@ pub(super) mod tests {
             experiment: "table1".into(),
             method: method.into(),
             run: 4,
+            master_seed: 2026,
             seed: 1,
             settings: serde_json::json!({}),
+            revision: "abc".into(),
             outcome: RunOutcome {
                 theta0: vec![0.0; 4],
                 episodes,
@@ -154,7 +156,6 @@ pub(super) mod tests {
                 },
                 success: false,
             },
-            seconds: 0.0,
         }
     }
 
