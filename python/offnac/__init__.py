@@ -1,0 +1,65 @@
+"""The off-policy natural actor-critic project, from Python.
+
+- :class:`offnac.CrankCourseEnv`: the crank course of the paper's section 4 as a Gymnasium
+  environment, registered as ``OffNac/CrankCourse-v0`` (start states of experiments 4.1-4.2)
+  and ``OffNac/CrankCourseTwoSections-v0`` (the two start sections of experiment 4.3, Table 4);
+  :class:`offnac.CrankCourseVectorEnv` is its native vector form (``gymnasium.make_vec``).
+- :class:`offnac.FlatCpgPolicy` and :class:`offnac.HierarchicalCpgPolicy`: the paper's CPG
+  impulse policies (eq. 28-33), mapping an observation to action probabilities, with the
+  published parameters :data:`THETA_BEFORE` and :data:`THETA_AFTER`.
+- :mod:`offnac.critics`: off-policy LSTDQ(lambda) (Algorithm 1), off-policy LSTD-Q(lambda)
+  (section 2.4) and the Sherman-Morrison recursive form (Appendix D) on numpy arrays.
+
+Example::
+
+    import gymnasium as gym
+    import numpy as np
+    import offnac
+
+    env = gym.make("offnac:OffNac/CrankCourse-v0", max_episode_steps=20_000)
+    policy = offnac.FlatCpgPolicy(offnac.THETA_AFTER)
+    rng = np.random.default_rng(0)
+    obs, info = env.reset(seed=0)
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy.sample(obs, rng))
+        if info["passes"] or terminated or truncated:
+            break
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from . import critics
+from ._native import __version__
+from .envs import D_MAX, OBSERVATION_DIM, CrankCourseEnv, CrankCourseVectorEnv
+from .policies import THETA_AFTER, THETA_BEFORE, FlatCpgPolicy, HierarchicalCpgPolicy
+
+__all__ = [
+    "D_MAX",
+    "OBSERVATION_DIM",
+    "THETA_AFTER",
+    "THETA_BEFORE",
+    "CrankCourseEnv",
+    "CrankCourseVectorEnv",
+    "FlatCpgPolicy",
+    "HierarchicalCpgPolicy",
+    "ENV_IDS",
+    "__version__",
+    "critics",
+]
+
+#: The registered environment ids and their start distributions.
+ENV_IDS = {
+    "OffNac/CrankCourse-v0": "first_straight",
+    "OffNac/CrankCourseTwoSections-v0": "two_sections",
+}
+
+for _env_id, _start in ENV_IDS.items():
+    if _env_id not in registry:
+        register(
+            id=_env_id,
+            entry_point="offnac.envs:CrankCourseEnv",
+            vector_entry_point="offnac.envs:CrankCourseVectorEnv",
+            # The paper's 3000-step episodes, as Gymnasium's TimeLimit.
+            max_episode_steps=3000,
+            kwargs={"start": _start},
+        )

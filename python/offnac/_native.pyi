@@ -1,0 +1,128 @@
+"""Type stubs of the extension module ``offnac._native`` (crates/offnac-python).
+
+The public API is the Python package around it (``offnac``, ``offnac.critics``); these classes
+are its native cores.
+"""
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+OBSERVATION_DIM: int
+D_MAX: float
+THETA_BEFORE: list[float]
+THETA_AFTER: list[float]
+
+class CrankCore:
+    """One crank-course task, seeded anew at every reset."""
+
+    def __init__(self, start: str) -> None: ...
+    def reset(self, seed: int) -> tuple[npt.NDArray[np.float32], dict[str, Any]]: ...
+    def step(
+        self, action: int
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
+    def raw_observation(self) -> tuple[float, float, float]: ...
+    def steps(self) -> int: ...
+    def render(self, width: int, height: int) -> npt.NDArray[np.uint8]: ...
+
+class CrankVectorCore:
+    """N crank-course tasks stepped together, on a thread pool when num_threads > 1."""
+
+    def __init__(
+        self, num_envs: int, start: str, max_episode_steps: int | None, num_threads: int
+    ) -> None: ...
+    def step(
+        self,
+        actions: npt.NDArray[np.int64],
+        reset_seeds: npt.NDArray[np.uint64],
+        reset_mask: npt.NDArray[np.bool_],
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]: ...
+    def steps(self) -> list[int]: ...
+    def render(self, index: int, width: int, height: int) -> npt.NDArray[np.uint8]: ...
+
+class NativeFlatPolicy:
+    """The flat CPG policy, eq. 30 ("four") or eq. 33 ("thirty_two")."""
+
+    def __init__(self, theta: list[float], basis: str) -> None: ...
+    @property
+    def theta(self) -> list[float]: ...
+    def impulse_probability_at(self, lambda_: float, d: float, nu: float) -> float: ...
+    def impulse_probabilities(
+        self, observations: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]: ...
+
+class NativeHierarchicalPolicy:
+    """The hierarchical CPG policy of section 4.3 (62 parameters)."""
+
+    def __init__(self, theta: list[float]) -> None: ...
+    @staticmethod
+    def initial_theta(top: list[float]) -> list[float]: ...
+    @property
+    def theta(self) -> list[float]: ...
+    def impulse_probability_at(self, lambda_: float, d: float, nu: float) -> float: ...
+    def impulse_probabilities(
+        self, observations: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]: ...
+
+class NativeCritic:
+    """Batch off-policy LSTDQ(lambda) / LSTD-Q(lambda) statistics and their solve."""
+
+    def __init__(self, dim: int, gamma: float, lam: float, delta: float, restart: str) -> None: ...
+    def add_q(
+        self,
+        features: npt.NDArray[np.float64],
+        rewards: npt.NDArray[np.float64],
+        rho: npt.NDArray[np.float64] | None,
+        start_weights: npt.NDArray[np.float64] | None,
+        end: str,
+    ) -> None: ...
+    def add_advantage(
+        self,
+        state_features: npt.NDArray[np.float64],
+        advantage_features: npt.NDArray[np.float64],
+        rewards: npt.NDArray[np.float64],
+        rho: npt.NDArray[np.float64] | None,
+        start_weights: npt.NDArray[np.float64] | None,
+        end: str,
+    ) -> None: ...
+    def statistics(
+        self,
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], int, int]: ...
+    def solve(self, max_condition: float | None = None) -> tuple[npt.NDArray[np.float64], float]: ...
+
+class NativeRecursiveCritic:
+    """The Sherman-Morrison recursive critic of Appendix D."""
+
+    def __init__(self, dim: int, gamma: float, lam: float, delta: float, restart: str) -> None: ...
+    def add_q(
+        self,
+        features: npt.NDArray[np.float64],
+        rewards: npt.NDArray[np.float64],
+        rho: npt.NDArray[np.float64] | None,
+        start_weights: npt.NDArray[np.float64] | None,
+        end: str,
+    ) -> None: ...
+    def add_advantage(
+        self,
+        state_features: npt.NDArray[np.float64],
+        advantage_features: npt.NDArray[np.float64],
+        rewards: npt.NDArray[np.float64],
+        rho: npt.NDArray[np.float64] | None,
+        start_weights: npt.NDArray[np.float64] | None,
+        end: str,
+    ) -> None: ...
+    def weights(self) -> npt.NDArray[np.float64]: ...
+    def inverse(self) -> npt.NDArray[np.float64]: ...
+    def b(self) -> npt.NDArray[np.float64]: ...
+    def counts(self) -> tuple[int, int]: ...
+
+def rust_step_seconds(start: str, seed: int, steps: int, actions: list[int]) -> float:
+    """Wall time of `steps` task steps in a Rust loop (the speed script's baseline)."""

@@ -1,0 +1,103 @@
+"""The native vector form against N single environments stepped with the same seeds."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import offnac
+
+ENV = "offnac:OffNac/CrankCourse-v0"
+
+
+def single_envs_stepped(n, seed, actions, max_episode_steps):
+    """N single environments with Gymnasium's next-step autoreset, done by hand."""
+    envs = [gym.make(ENV, max_episode_steps=max_episode_steps) for _ in range(n)]
+    obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(envs)])
+    done = np.zeros(n, dtype=bool)
+    history = [(obs, None, None, None, None)]
+    for a in actions:
+        out = []
+        for i, env in enumerate(envs):
+            if done[i]:
+                o, info = env.reset()
+                out.append((o, 0.0, False, False, info))
+            else:
+                out.append(env.step(int(a[i])))
+        obs = np.stack([o[0] for o in out])
+        rewards = np.array([o[1] for o in out])
+        terminated = np.array([o[2] for o in out])
+        truncated = np.array([o[3] for o in out])
+        heads = np.stack([o[4]["head"] for o in out])
+        done = terminated | truncated
+        history.append((obs, rewards, terminated, truncated, heads))
+    return history
+
+
+def vector_stepped(n, seed, actions, max_episode_steps, num_threads):
+    env = gym.make_vec(ENV, num_envs=n, max_episode_steps=max_episode_steps, num_threads=num_threads)
+    assert isinstance(env.unwrapped, offnac.CrankCourseVectorEnv)
+    obs, info = env.reset(seed=seed)
+    history = [(obs, None, None, None, None)]
+    for a in actions:
+        obs, rewards, terminated, truncated, info = env.step(a)
+        assert info["_head"].all()
+        history.append((obs, rewards, terminated, truncated, info["head"]))
+    return history
+
+
+def test_vector_equals_single_environments():
+    # Three sub-environments, 4,600 steps with rare impulses and a 4,000-step limit: omega0
+    # mostly runs into the first diagonal wall after 3,700-4,400 steps, so the run holds wall
+    # contacts before the limit, truncations at it, and the autoresets after both.
+    n, seed, steps, limit = 3, 20, 4600, 4000
+    rng = np.random.default_rng(7)
+    actions = (rng.random((steps, n)) < 0.002).astype(np.int64)
+    expected = single_envs_stepped(n, seed, actions, limit)
+    for threads in (1, 2):
+        got = vector_stepped(n, seed, actions, limit, threads)
+        assert len(got) == len(expected)
+        for t, (g, e) in enumerate(zip(got, expected)):
+            np.testing.assert_array_equal(g[0], e[0], err_msg=f"observations at step {t}")
+            if t == 0:
+                continue
+            for k, name in enumerate(["rewards", "terminated", "truncated", "head"], start=1):
+                np.testing.assert_array_equal(g[k], e[k], err_msg=f"{name} at step {t}")
+    terminated = np.array([e[2] for e in expected[1:]])
+    truncated = np.array([e[3] for e in expected[1:]])
+    assert terminated.any() and truncated.any(), "the run must exercise both episode ends"
+
+
+def test_vector_metadata_spaces_and_info():
+    env = gym.make_vec(ENV, num_envs=4)
+    assert env.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert env.unwrapped.max_episode_steps == 3000
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (4, 5) and obs.dtype == np.float32
+    assert obs in env.observation_space
+    obs, rewards, terminated, truncated, info = env.step(np.zeros(4, dtype=np.int64))
+    assert rewards.dtype == np.float64 and terminated.dtype == bool and truncated.dtype == bool
+    assert info["head"].shape == (4, 2) and info["passes"].shape == (4,)
+    assert set(info) == {"passes", "_passes", "contacts", "_contacts", "head", "_head", "progress", "_progress"}
+    env.close()
+
+
+def test_vector_render_and_errors():
+    env = offnac.CrankCourseVectorEnv(num_envs=2, render_mode="rgb_array", width=90, height=120)
+    env.reset(seed=0)
+    frames = env.render()
+    assert len(frames) == 2 and frames[0].shape == (120, 90, 3)
+    with pytest.raises(ValueError, match="actions"):
+        env.step(np.zeros(3, dtype=np.int64))
+    with pytest.raises(ValueError, match="actions"):
+        env.step(np.zeros(2, dtype=np.float64))
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.array([0, 2]))
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.array([0, -1]))
+    with pytest.raises(ValueError, match="seeds"):
+        env.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match="num_envs"):
+        offnac.CrankCourseVectorEnv(num_envs=0)
+    with pytest.raises(ValueError, match="num_threads"):
+        offnac.CrankCourseVectorEnv(num_envs=2, num_threads=0)
