@@ -18,12 +18,11 @@ Example::
 
     env = gym.make("offnac:OffNac/CrankCourse-v0", max_episode_steps=20_000)
     policy = offnac.FlatCpgPolicy(offnac.THETA_AFTER)
-    rng = np.random.default_rng(0)
-    obs, info = env.reset(seed=0)
-    while True:
+    rng = np.random.default_rng(2)
+    obs, info = env.reset(seed=1)
+    terminated = truncated = False
+    while not (info["passes"] or terminated or truncated):
         obs, reward, terminated, truncated, info = env.step(policy.sample(obs, rng))
-        if info["passes"] or terminated or truncated:
-            break
 """
 
 from gymnasium.envs.registration import register, registry

@@ -2,6 +2,7 @@
 published parameter vectors driving the robot through the Gymnasium API."""
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -115,3 +116,11 @@ def test_theta_after_passes_and_theta_before_hits_the_wall():
     assert sum(passed for passed, _ in after) >= 8, after
     assert sum(hit for _, hit in before) >= 8, before
     assert not any(passed for passed, _ in before), before
+
+
+def test_readme_example_runs_and_passes(capsys):
+    # The ten-line example of python/README.md, run as written (seed 1: a passing rollout).
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = readme.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code, "README.md", "exec"), {})
+    assert capsys.readouterr().out.startswith("passed the course")

@@ -73,7 +73,7 @@ fn matrix<'py>(
             data.push(entry(i, j));
         }
     }
-    Ok(PyArray1::from_vec(py, data).reshape([q, q])?)
+    PyArray1::from_vec(py, data).reshape([q, q])
 }
 
 /// One Q trajectory's arrays, borrowed from numpy.

@@ -257,7 +257,49 @@ impl CrankCore {
         let task = self.episode.as_ref().map(|e| &e.task);
         let pixels = render::draw(&picture, task).map_err(PyRuntimeError::new_err)?;
         let array = PyArray1::from_vec(py, pixels);
-        Ok(array.reshape([height as usize, width as usize, 3])?)
+        array.reshape([height as usize, width as usize, 3])
+    }
+}
+
+/// One sub-environment of the vector form and what its last step reported.
+#[derive(Debug, Default)]
+struct Slot {
+    episode: Option<Episode>,
+    record: StepRecord,
+    truncated: bool,
+}
+
+/// What one sub-environment is told to do in a vector step.
+#[derive(Debug, Clone, Copy)]
+struct Command {
+    action: usize,
+    /// `Some(seed)`: begin a new episode from a start state drawn with `seed` instead.
+    reset: Option<u64>,
+}
+
+impl Slot {
+    fn advance(
+        &mut self,
+        command: &Command,
+        start: StartDistribution,
+        limit: Option<u64>,
+    ) -> Result<(), TaskError> {
+        match (command.reset, self.episode.as_mut()) {
+            (Some(seed), _) => {
+                let (episode, record) = Episode::begin(start, seed)?;
+                self.episode = Some(episode);
+                self.record = record;
+                self.truncated = false;
+            }
+            (None, Some(episode)) => {
+                self.record = episode.step(command.action)?;
+                // As Gymnasium's `TimeLimit` does for the single environment: the limit
+                // truncates whether or not the same step also terminated.
+                self.truncated = limit.is_some_and(|l| episode.steps >= l);
+            }
+            (None, None) => return Err(TaskError::NoEpisode),
+        }
+        Ok(())
     }
 }
 
@@ -266,63 +308,24 @@ impl CrankCore {
 pub struct CrankVectorCore {
     start: StartDistribution,
     max_episode_steps: Option<u64>,
-    episodes: Vec<Option<Episode>>,
-    records: Vec<StepRecord>,
-    truncated: Vec<bool>,
+    slots: Vec<Slot>,
     pool: Option<rayon::ThreadPool>,
 }
 
 impl CrankVectorCore {
-    /// Resets the sub-environments whose seed is given and steps the others.
-    fn advance(
-        &mut self,
-        actions: &[usize],
-        reset_seeds: &[u64],
-        reset_mask: &[bool],
-    ) -> Result<(), TaskError> {
-        let start = self.start;
-        let limit = self.max_episode_steps;
-        let work = |(((episode, record), truncated), ((&action, &seed), &reset)): (
-            ((&mut Option<Episode>, &mut StepRecord), &mut bool),
-            ((&usize, &u64), &bool),
-        )|
-         -> Result<(), TaskError> {
-            if reset || episode.is_none() {
-                let (e, r) = Episode::begin(start, seed)?;
-                *episode = Some(e);
-                *record = r;
-                *truncated = false;
-                return Ok(());
-            }
-            let e = episode.as_mut().ok_or(TaskError::NoEpisode)?;
-            *record = e.step(action)?;
-            // As Gymnasium's `TimeLimit` does for the single environment: the limit truncates
-            // whether or not the same step also terminated.
-            *truncated = limit.is_some_and(|l| e.steps >= l);
-            Ok(())
-        };
-        let episodes = self
-            .episodes
-            .iter_mut()
-            .zip(self.records.iter_mut())
-            .zip(self.truncated.iter_mut());
-        let inputs = actions.iter().zip(reset_seeds).zip(reset_mask);
+    /// Carries out one command per sub-environment, in contiguous shares on the pool.
+    fn advance(&mut self, commands: &[Command]) -> Result<(), TaskError> {
+        let (start, limit) = (self.start, self.max_episode_steps);
+        let work = |(slot, command): (&mut Slot, &Command)| slot.advance(command, start, limit);
         match &self.pool {
-            None => episodes.zip(inputs).try_for_each(work),
+            None => self.slots.iter_mut().zip(commands).try_for_each(work),
             Some(pool) => {
-                let chunk = self.episodes.len().div_ceil(pool.current_num_threads());
+                let share = self.slots.len().div_ceil(pool.current_num_threads());
                 pool.install(|| {
-                    self.episodes
+                    self.slots
                         .par_iter_mut()
-                        .zip(self.records.par_iter_mut())
-                        .zip(self.truncated.par_iter_mut())
-                        .zip(
-                            actions
-                                .par_iter()
-                                .zip(reset_seeds.par_iter())
-                                .zip(reset_mask.par_iter()),
-                        )
-                        .with_min_len(chunk.max(1))
+                        .zip(commands.par_iter())
+                        .with_min_len(share.max(1))
                         .try_for_each(work)
                 })
             }
@@ -340,13 +343,13 @@ impl CrankVectorCore {
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyDict>,
     )> {
-        let n = self.records.len();
-        let r = &self.records;
+        let n = self.slots.len();
+        let r: Vec<&StepRecord> = self.slots.iter().map(|s| &s.record).collect();
         let observations: Vec<f32> = r.iter().flat_map(|x| x.observation).collect();
         let observations = PyArray1::from_vec(py, observations).reshape([n, OBSERVATION_DIM])?;
         let rewards = PyArray1::from_vec(py, r.iter().map(|x| x.reward).collect());
         let terminated = PyArray1::from_vec(py, r.iter().map(|x| x.terminated).collect());
-        let truncated = PyArray1::from_slice(py, &self.truncated);
+        let truncated = PyArray1::from_vec(py, self.slots.iter().map(|s| s.truncated).collect());
         let info = PyDict::new(py);
         let heads: Vec<f64> = r.iter().flat_map(|x| x.head).collect();
         let all = || PyArray1::from_vec(py, vec![true; n]);
@@ -404,9 +407,7 @@ impl CrankVectorCore {
         Ok(Self {
             start: start_distribution(start)?,
             max_episode_steps,
-            episodes: (0..num_envs).map(|_| None).collect(),
-            records: vec![StepRecord::default(); num_envs],
-            truncated: vec![false; num_envs],
+            slots: (0..num_envs).map(|_| Slot::default()).collect(),
             pool,
         })
     }
@@ -428,21 +429,10 @@ impl CrankVectorCore {
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyDict>,
     )> {
-        let n = self.episodes.len();
-        // Every action is checked before any sub-environment moves, so that a refused call
-        // leaves them all as they were.
-        let actions = actions
-            .as_array()
-            .iter()
-            .map(|&a| match action_index(a)? {
-                a @ (NO_IMPULSE | IMPULSE) => Ok(a),
-                _ => Err(PyValueError::new_err(format!(
-                    "invalid action {a}: the action must be 0 (omega0) or 1 (impulse)"
-                ))),
-            })
-            .collect::<PyResult<Vec<usize>>>()?;
-        let reset_seeds = reset_seeds.to_vec()?;
-        let reset_mask = reset_mask.to_vec()?;
+        let n = self.slots.len();
+        let actions = actions.as_array();
+        let reset_seeds = reset_seeds.as_array();
+        let reset_mask = reset_mask.as_array();
         for (what, len) in [
             ("actions", actions.len()),
             ("reset_seeds", reset_seeds.len()),
@@ -454,16 +444,35 @@ impl CrankVectorCore {
                 )));
             }
         }
-        py.detach(|| self.advance(&actions, &reset_seeds, &reset_mask))
-            .map_err(task_error)?;
+        // Every action is checked before any sub-environment moves, so that a refused call
+        // leaves them all as they were.
+        let commands = actions
+            .iter()
+            .zip(reset_seeds.iter().zip(reset_mask.iter()))
+            .map(|(&a, (&seed, &reset))| {
+                let action = match action_index(a)? {
+                    a @ (NO_IMPULSE | IMPULSE) => a,
+                    _ => {
+                        return Err(PyValueError::new_err(format!(
+                            "invalid action {a}: the action must be 0 (omega0) or 1 (impulse)"
+                        )));
+                    }
+                };
+                Ok(Command {
+                    action,
+                    reset: reset.then_some(seed),
+                })
+            })
+            .collect::<PyResult<Vec<Command>>>()?;
+        py.detach(|| self.advance(&commands)).map_err(task_error)?;
         self.outputs(py)
     }
 
     /// Steps taken in each sub-environment's current episode.
     fn steps(&self) -> Vec<u64> {
-        self.episodes
+        self.slots
             .iter()
-            .map(|e| e.as_ref().map_or(0, |e| e.steps))
+            .map(|s| s.episode.as_ref().map_or(0, |e| e.steps))
             .collect()
     }
 
@@ -475,16 +484,16 @@ impl CrankVectorCore {
         width: u32,
         height: u32,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
-        let episode = self.episodes.get(index).ok_or_else(|| {
+        let slot = self.slots.get(index).ok_or_else(|| {
             PyValueError::new_err(format!(
                 "index {index} is out of range for {} sub-environments",
-                self.episodes.len()
+                self.slots.len()
             ))
         })?;
         let picture = Picture::new(width, height).map_err(PyValueError::new_err)?;
-        let pixels = render::draw(&picture, episode.as_ref().map(|e| &e.task))
+        let pixels = render::draw(&picture, slot.episode.as_ref().map(|e| &e.task))
             .map_err(PyRuntimeError::new_err)?;
-        Ok(PyArray1::from_vec(py, pixels).reshape([height as usize, width as usize, 3])?)
+        PyArray1::from_vec(py, pixels).reshape([height as usize, width as usize, 3])
     }
 }
 

@@ -1,0 +1,199 @@
+"""Speed of the Python package, each figure beside a baseline measured in the same run.
+
+    python python/bench/speed.py [--out target/python-speed.json] [--quick]
+
+Measured (best of --repeats interleaved rounds; every round is kept in the JSON):
+
+1. one environment stepped from Python, bare (``env.unwrapped``) and as ``gymnasium.make``
+   returns it (TimeLimit, OrderEnforcing, PassiveEnvChecker), against the same task stepped
+   in a Rust loop (``offnac._native.rust_step_seconds``): the binding's overhead is the ratio
+   of the Rust rate to the Python rate;
+2. the native vector form, N sub-environments on 1 and on 2 threads, against the single
+   environment's rate;
+3. the batch critic, off-policy LSTDQ(lambda) with traces, q = 64, N = 150,000 samples
+   (50 trajectories of 3000 steps), against numpy's own vectorised LSTDQ(0) on the same data.
+
+The settings (versions, git revision, machine, load, BLAS, environment variables) are written
+with the numbers; this is a benchmark script, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import offnac
+from offnac import _native
+from offnac.critics import Critic
+
+ENV_ID = "offnac:OffNac/CrankCourse-v0"
+# One impulse every 40 steps, the rest omega0: the simulator does the same work either way.
+ACTIONS = [1] + [0] * 39
+
+
+def git_revision() -> str:
+    try:
+        root = Path(__file__).resolve().parents[2]
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=root, capture_output=True, text=True, check=True)
+        return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def settings(args: argparse.Namespace) -> dict:
+    blas = {}
+    try:
+        config = np.show_config(mode="dicts")
+        blas = config.get("Build Dependencies", {}).get("blas", {})
+    except (TypeError, AttributeError):
+        pass
+    return {
+        "git_revision": git_revision(),
+        "python": sys.version,
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "offnac": offnac.__version__,
+        "platform": platform.platform(),
+        "processor": platform.processor(),
+        "cpu_count": os.cpu_count(),
+        "load_average_at_start": os.getloadavg(),
+        "numpy_blas": blas,
+        "environment": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OMP_NUM_THREADS")},
+        "arguments": vars(args),
+        "actions": "impulse every 40th step, omega0 otherwise",
+    }
+
+
+def python_env_seconds(env: gym.Env, steps: int, seed: int) -> float:
+    env.reset(seed=seed)
+    step = env.step
+    actions = ACTIONS
+    n = len(actions)
+    begin = time.perf_counter()
+    for t in range(steps):
+        _, _, terminated, truncated, _ = step(actions[t % n])
+        if terminated or truncated:
+            env.reset()
+    return time.perf_counter() - begin
+
+
+def vector_seconds(num_envs: int, threads: int, steps: int, seed: int) -> float:
+    env = gym.make_vec(ENV_ID, num_envs=num_envs, num_threads=threads)
+    env.reset(seed=seed)
+    batches = [np.full(num_envs, a, dtype=np.int64) for a in ACTIONS]
+    begin = time.perf_counter()
+    for t in range(steps):
+        env.step(batches[t % len(batches)])
+    elapsed = time.perf_counter() - begin
+    env.close()
+    return elapsed
+
+
+def critic_data(q: int, trajectories: int, length: int, seed: int) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    data = []
+    for _ in range(trajectories):
+        data.append({
+            "features": rng.normal(size=(length + 1, q)),
+            "rewards": rng.normal(size=length),
+            "rho": rng.uniform(0.5, 1.5, size=length + 1),
+        })
+    return data
+
+
+def offnac_critic_seconds(data: list[dict], gamma: float, lam: float, delta: float) -> tuple[float, np.ndarray]:
+    begin = time.perf_counter()
+    critic = Critic(data[0]["features"].shape[1], gamma=gamma, lam=lam, delta=delta)
+    for tr in data:
+        critic.add(tr["features"], tr["rewards"], rho=tr["rho"], end="truncated")
+    w = critic.solve().w
+    return time.perf_counter() - begin, w
+
+
+def numpy_lstdq0_seconds(data: list[dict], gamma: float, delta: float) -> tuple[float, np.ndarray]:
+    """LSTDQ(0) vectorised in numpy: A = Phi' (Phi - gamma rho' Phi'), b = Phi' r, over all
+    samples at once (the data stacked once, inside the timing)."""
+    begin = time.perf_counter()
+    now = np.concatenate([tr["features"][:-1] for tr in data])
+    following = np.concatenate([tr["rho"][1:, None] * tr["features"][1:] for tr in data])
+    rewards = np.concatenate([tr["rewards"] for tr in data])
+    a = now.T @ (now - gamma * following)
+    b = now.T @ rewards
+    w = np.linalg.solve(a + delta * np.eye(a.shape[0]), b)
+    return time.perf_counter() - begin, w
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="target/python-speed.json")
+    parser.add_argument("--steps", type=int, default=60_000, help="steps of the single environment per round")
+    parser.add_argument("--num-envs", type=int, default=16)
+    parser.add_argument("--vector-steps", type=int, default=5_000, help="vector steps per round")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--quick", action="store_true", help="a tenth of the steps, 2 rounds")
+    args = parser.parse_args()
+    if args.quick:
+        args.steps //= 10
+        args.vector_steps //= 10
+        args.repeats = 2
+
+    record = {"settings": settings(args), "rounds": []}
+    data = critic_data(64, 50, 3000, args.seed)
+    bare = gym.make(ENV_ID).unwrapped
+    wrapped = gym.make(ENV_ID)
+    for r in range(args.repeats):
+        row = {
+            "rust_env_s": _native.rust_step_seconds("first_straight", args.seed, args.steps, ACTIONS),
+            "python_bare_env_s": python_env_seconds(bare, args.steps, args.seed),
+            "python_gymnasium_make_env_s": python_env_seconds(wrapped, args.steps, args.seed),
+            "vector_1_thread_s": vector_seconds(args.num_envs, 1, args.vector_steps, args.seed),
+            "vector_2_threads_s": vector_seconds(args.num_envs, 2, args.vector_steps, args.seed),
+        }
+        row["offnac_critic_s"], w_offnac = offnac_critic_seconds(data, 0.99, 0.9, 1e-6)
+        row["numpy_lstdq0_s"], w_numpy = numpy_lstdq0_seconds(data, 0.99, 1e-6)
+        record["rounds"].append(row)
+        print(f"round {r + 1}/{args.repeats}: " + ", ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
+
+    best = {k: min(row[k] for row in record["rounds"]) for k in record["rounds"][0]}
+    env_steps_vector = args.num_envs * args.vector_steps
+    rates = {
+        "rust_env_steps_per_s": args.steps / best["rust_env_s"],
+        "python_bare_env_steps_per_s": args.steps / best["python_bare_env_s"],
+        "python_gymnasium_make_env_steps_per_s": args.steps / best["python_gymnasium_make_env_s"],
+        "vector_1_thread_env_steps_per_s": env_steps_vector / best["vector_1_thread_s"],
+        "vector_2_threads_env_steps_per_s": env_steps_vector / best["vector_2_threads_s"],
+        "offnac_critic_ms": 1e3 * best["offnac_critic_s"],
+        "numpy_lstdq0_ms": 1e3 * best["numpy_lstdq0_s"],
+    }
+    ratios = {
+        "binding_overhead_bare": rates["rust_env_steps_per_s"] / rates["python_bare_env_steps_per_s"],
+        "binding_overhead_gymnasium_make": rates["rust_env_steps_per_s"] / rates["python_gymnasium_make_env_steps_per_s"],
+        "vector_2_threads_over_single_bare": rates["vector_2_threads_env_steps_per_s"] / rates["python_bare_env_steps_per_s"],
+        "vector_2_threads_over_single_gymnasium_make": rates["vector_2_threads_env_steps_per_s"] / rates["python_gymnasium_make_env_steps_per_s"],
+        "vector_2_threads_over_1_thread": rates["vector_2_threads_env_steps_per_s"] / rates["vector_1_thread_env_steps_per_s"],
+        "numpy_lstdq0_over_offnac_critic": rates["numpy_lstdq0_ms"] / rates["offnac_critic_ms"],
+    }
+    record["best"] = rates
+    record["ratios"] = ratios
+    record["settings"]["load_average_at_end"] = os.getloadavg()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(record, indent=2, default=str) + "\n")
+    for k, v in {**rates, **ratios}.items():
+        print(f"{k:45s} {v:12.2f}")
+    print(f"written to {out}")
+
+
+if __name__ == "__main__":
+    main()
