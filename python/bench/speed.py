@@ -11,7 +11,8 @@ Measured (best of --repeats interleaved rounds; every round is kept in the JSON)
 2. the native vector form, N sub-environments on 1 and on 2 threads, against the single
    environment's rate;
 3. the batch critic, off-policy LSTDQ(lambda) with traces, q = 64, N = 150,000 samples
-   (50 trajectories of 3000 steps), against numpy's own vectorised LSTDQ(0) on the same data.
+   (50 trajectories of 3000 steps), against numpy's own vectorised LSTDQ(0) on the same data
+   (stacked beforehand), both on one thread (OPENBLAS_NUM_THREADS=1 unless set).
 
 The settings (versions, git revision, machine, load, BLAS, environment variables) are written
 with the numbers; this is a benchmark script, not a test.
@@ -22,6 +23,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+
+# numpy's BLAS on one thread, like the Rust critic, unless the caller says otherwise: on this
+# two-core machine shared with other jobs, OpenBLAS on two threads spins and took seconds for
+# the product that one thread does in about 60 ms. Set before numpy is imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import platform
 import subprocess
 import sys
@@ -120,15 +126,23 @@ def offnac_critic_seconds(data: list[dict], gamma: float, lam: float, delta: flo
     return time.perf_counter() - begin, w
 
 
-def numpy_lstdq0_seconds(data: list[dict], gamma: float, delta: float) -> tuple[float, np.ndarray]:
-    """LSTDQ(0) vectorised in numpy: A = Phi' (Phi - gamma rho' Phi'), b = Phi' r, over all
-    samples at once (the data stacked once, inside the timing)."""
+def stacked(data: list[dict]) -> dict:
+    """The samples of all trajectories stacked, as a vectorised numpy user holds them."""
+    return {
+        "now": np.concatenate([tr["features"][:-1] for tr in data]),
+        "next": np.concatenate([tr["features"][1:] for tr in data]),
+        "rho_next": np.concatenate([tr["rho"][1:] for tr in data]),
+        "rewards": np.concatenate([tr["rewards"] for tr in data]),
+    }
+
+
+def numpy_lstdq0_seconds(s: dict, gamma: float, delta: float) -> tuple[float, np.ndarray]:
+    """LSTDQ(0) vectorised in numpy on the stacked samples:
+    A = Phi' (Phi - gamma diag(rho') Phi'), b = Phi' r, w = (A + delta I)^-1 b."""
     begin = time.perf_counter()
-    now = np.concatenate([tr["features"][:-1] for tr in data])
-    following = np.concatenate([tr["rho"][1:, None] * tr["features"][1:] for tr in data])
-    rewards = np.concatenate([tr["rewards"] for tr in data])
-    a = now.T @ (now - gamma * following)
-    b = now.T @ rewards
+    now = s["now"]
+    a = now.T @ (now - gamma * s["rho_next"][:, None] * s["next"])
+    b = now.T @ s["rewards"]
     w = np.linalg.solve(a + delta * np.eye(a.shape[0]), b)
     return time.perf_counter() - begin, w
 
@@ -137,7 +151,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="target/python-speed.json")
     parser.add_argument("--steps", type=int, default=60_000, help="steps of the single environment per round")
-    parser.add_argument("--num-envs", type=int, default=16)
+    parser.add_argument("--num-envs", type=int, default=32)
     parser.add_argument("--vector-steps", type=int, default=5_000, help="vector steps per round")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
@@ -150,6 +164,7 @@ def main() -> None:
 
     record = {"settings": settings(args), "rounds": []}
     data = critic_data(64, 50, 3000, args.seed)
+    data_stacked = stacked(data)
     bare = gym.make(ENV_ID).unwrapped
     wrapped = gym.make(ENV_ID)
     for r in range(args.repeats):
@@ -160,8 +175,8 @@ def main() -> None:
             "vector_1_thread_s": vector_seconds(args.num_envs, 1, args.vector_steps, args.seed),
             "vector_2_threads_s": vector_seconds(args.num_envs, 2, args.vector_steps, args.seed),
         }
-        row["offnac_critic_s"], w_offnac = offnac_critic_seconds(data, 0.99, 0.9, 1e-6)
-        row["numpy_lstdq0_s"], w_numpy = numpy_lstdq0_seconds(data, 0.99, 1e-6)
+        row["offnac_critic_s"], _ = offnac_critic_seconds(data, 0.99, 0.9, 1e-6)
+        row["numpy_lstdq0_s"], _ = numpy_lstdq0_seconds(data_stacked, 0.99, 1e-6)
         record["rounds"].append(row)
         print(f"round {r + 1}/{args.repeats}: " + ", ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
 

@@ -29,11 +29,15 @@ the call.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _native
+
+if TYPE_CHECKING:
+    from typing_extensions import Self
 
 __all__ = ["Critic", "RecursiveCritic", "Solution"]
 
@@ -78,27 +82,15 @@ class Solution:
         return self.w[:state_dim], self.w[state_dim:]
 
 
-class Critic:
-    """Batch off-policy LSTDQ(lambda) / LSTD-Q(lambda) of dimension q.
-
-    Args:
-        dim: the feature dimension q (for LSTD-Q(lambda), p + m).
-        gamma: discount in [0, 1].
-        lam: eligibility lambda in [0, 1].
-        delta: regulariser delta >= 0 of Algorithm 1, line 13.
-        restart: how start weights enter the trace, ``"state"`` (eq. 20) or ``"algorithm1"``.
-
-    Example::
-
-        critic = Critic(q, gamma=0.99, lam=0.9, delta=1e-6)
-        critic.add(features, rewards, rho=rho, end="truncated")   # features: (T + 1) x q
-        solution = critic.solve()                                 # solution.w, .A, .b
-    """
+class _Trajectories:
+    """Adding trajectories, the same for both forms of the critic."""
 
     def __init__(
-        self, dim: int, *, gamma: float, lam: float, delta: float = 1e-6, restart: str = "state"
+        self, dim: int, *, gamma: float, lam: float, delta: float, restart: str, recursive: bool
     ) -> None:
-        self._native = _native.NativeCritic(int(dim), float(gamma), float(lam), float(delta), restart)
+        self._native = _native.NativeCritic(
+            int(dim), float(gamma), float(lam), float(delta), restart, recursive
+        )
         self.dim = int(dim)
         self.gamma, self.lam, self.delta, self.restart = float(gamma), float(lam), float(delta), restart
 
@@ -110,7 +102,7 @@ class Critic:
         rho: ArrayLike | None = None,
         start_weights: ArrayLike | None = None,
         end: str = "truncated",
-    ) -> Critic:
+    ) -> Self:
         """Adds one trajectory of off-policy LSTDQ(lambda) (Algorithm 1).
 
         Args:
@@ -140,7 +132,7 @@ class Critic:
         rho: ArrayLike | None = None,
         start_weights: ArrayLike | None = None,
         end: str = "truncated",
-    ) -> Critic:
+    ) -> Self:
         """Adds one trajectory of off-policy LSTD-Q(lambda) (section 2.4); q = p + m.
 
         Args:
@@ -150,6 +142,8 @@ class Critic:
             rho: rho_0 .. rho_{T-1}, shape (T,); default 1.
             start_weights: g_0 .. g_{T-1}, shape (T,); default g_0 = 1.
             end: ``"truncated"`` or ``"terminal"``.
+
+        A refused trajectory leaves the critic unchanged.
         """
         self._native.add_advantage(
             _array("state_features", state_features, 2),
@@ -160,6 +154,29 @@ class Critic:
             end,
         )
         return self
+
+
+class Critic(_Trajectories):
+    """Batch off-policy LSTDQ(lambda) / LSTD-Q(lambda) of dimension q.
+
+    Args:
+        dim: the feature dimension q (for LSTD-Q(lambda), p + m).
+        gamma: discount in [0, 1].
+        lam: eligibility lambda in [0, 1].
+        delta: regulariser delta >= 0 of Algorithm 1, line 13.
+        restart: how start weights enter the trace, ``"state"`` (eq. 20) or ``"algorithm1"``.
+
+    Example::
+
+        critic = Critic(q, gamma=0.99, lam=0.9, delta=1e-6)
+        critic.add(features, rewards, rho=rho, end="truncated")   # features: (T + 1) x q
+        solution = critic.solve()                                 # solution.w, .A, .b
+    """
+
+    def __init__(
+        self, dim: int, *, gamma: float, lam: float, delta: float = 1e-6, restart: str = "state"
+    ) -> None:
+        super().__init__(dim, gamma=gamma, lam=lam, delta=delta, restart=restart, recursive=False)
 
     def statistics(self) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) of everything added so far; A excludes delta I."""
@@ -177,7 +194,7 @@ class Critic:
         return Solution(w=w, condition=condition, A=a, b=b, trajectories=trajectories, samples=samples)
 
 
-class RecursiveCritic:
+class RecursiveCritic(_Trajectories):
     """Off-policy LSTDQ(lambda) / LSTD-Q(lambda) with the inverse kept by Sherman-Morrison
     (Appendix D): B starts at delta I (delta > 0) and receives z_t d_t' sample by sample, so
     :meth:`weights` is available after every trajectory in O(q^2) per sample.
@@ -188,50 +205,7 @@ class RecursiveCritic:
     def __init__(
         self, dim: int, *, gamma: float, lam: float, delta: float, restart: str = "state"
     ) -> None:
-        self._native = _native.NativeRecursiveCritic(
-            int(dim), float(gamma), float(lam), float(delta), restart
-        )
-        self.dim = int(dim)
-
-    def add(
-        self,
-        features: ArrayLike,
-        rewards: ArrayLike,
-        *,
-        rho: ArrayLike | None = None,
-        start_weights: ArrayLike | None = None,
-        end: str = "truncated",
-    ) -> RecursiveCritic:
-        """As :meth:`Critic.add`. A refused trajectory leaves the critic unchanged."""
-        self._native.add_q(
-            _array("features", features, 2),
-            _array("rewards", rewards, 1),
-            _optional("rho", rho),
-            _optional("start_weights", start_weights),
-            end,
-        )
-        return self
-
-    def add_advantage(
-        self,
-        state_features: ArrayLike,
-        advantage_features: ArrayLike,
-        rewards: ArrayLike,
-        *,
-        rho: ArrayLike | None = None,
-        start_weights: ArrayLike | None = None,
-        end: str = "truncated",
-    ) -> RecursiveCritic:
-        """As :meth:`Critic.add_advantage`."""
-        self._native.add_advantage(
-            _array("state_features", state_features, 2),
-            _array("advantage_features", advantage_features, 2),
-            _array("rewards", rewards, 1),
-            _optional("rho", rho),
-            _optional("start_weights", start_weights),
-            end,
-        )
-        return self
+        super().__init__(dim, gamma=gamma, lam=lam, delta=delta, restart=restart, recursive=True)
 
     def weights(self) -> np.ndarray:
         """w = B^{-1} b after the last sample."""

@@ -101,7 +101,7 @@ class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
     def step(
         self, action: np.int64 | int
     ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        """One control step (10 ms of simulated time)."""
+        """One control step (2 ms of simulated time): (obs, reward, terminated, truncated, info)."""
         return self._core.step(action)
 
     def render(self) -> np.ndarray | None:

@@ -39,7 +39,7 @@ def _observations(observation: ArrayLike) -> tuple[np.ndarray, bool]:
 class _CpgPolicy:
     """What the flat and the hierarchical policy share: probabilities and sampling."""
 
-    _native: _native.NativeFlatPolicy | _native.NativeHierarchicalPolicy
+    _native: _native.NativePolicy
 
     @property
     def theta(self) -> np.ndarray:
@@ -89,7 +89,7 @@ class FlatCpgPolicy(_CpgPolicy):
     """
 
     def __init__(self, theta: Sequence[float] | np.ndarray = THETA_AFTER, basis: str = "four") -> None:
-        self._native = _native.NativeFlatPolicy([float(v) for v in np.ravel(theta)], basis)
+        self._native = _native.NativePolicy.flat([float(v) for v in np.ravel(theta)], basis)
         self.basis = basis
 
     def __repr__(self) -> str:
@@ -101,13 +101,13 @@ class HierarchicalCpgPolicy(_CpgPolicy):
     binary tree of height 5 over the 32 leaf Gaussians, layer by layer from the top."""
 
     def __init__(self, theta: Sequence[float] | np.ndarray) -> None:
-        self._native = _native.NativeHierarchicalPolicy([float(v) for v in np.ravel(theta)])
+        self._native = _native.NativePolicy.hierarchical([float(v) for v in np.ravel(theta)])
 
     @staticmethod
     def initial_theta(top: tuple[float, float] = (-5.0, -5.0)) -> np.ndarray:
         """The paper's initial parameters: layer 1 = ``top`` (wall on the left, wall on the
         right), every lower layer 1."""
-        return np.array(_native.NativeHierarchicalPolicy.initial_theta([float(top[0]), float(top[1])]))
+        return np.array(_native.NativePolicy.initial_hierarchical_theta([float(top[0]), float(top[1])]))
 
     def __repr__(self) -> str:
         return f"HierarchicalCpgPolicy(theta={list(self._native.theta)})"

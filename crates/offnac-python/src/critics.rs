@@ -13,7 +13,7 @@ use lstdq::{
 use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 fn lstd_error(e: LstdError) -> PyErr {
@@ -131,28 +131,68 @@ impl<'a> AdvantageArrays<'a> {
     }
 }
 
-/// Batch LSTDQ(lambda) / LSTD-Q(lambda) statistics (Algorithm 1, section 2.4) and their solve.
+/// The two forms of the critic.
+enum Form {
+    /// Algorithm 1 in batch: statistics streamed into blocks, solved by LU.
+    Batch {
+        builder: StatisticsBuilder,
+        total: Statistics,
+        delta: f64,
+    },
+    /// Appendix D: the inverse kept by Sherman-Morrison after every sample.
+    Recursive(RecursiveLstdq),
+}
+
+impl Form {
+    fn add(&mut self, t: &QTrajectory<'_>) -> Result<(), LstdError> {
+        match self {
+            Form::Batch { builder, .. } => builder.add(t),
+            Form::Recursive(critic) => critic.add(t),
+        }
+    }
+
+    fn add_advantage(&mut self, t: &AdvantageTrajectory<'_>) -> Result<(), LstdError> {
+        match self {
+            Form::Batch { builder, .. } => builder.add_advantage(t),
+            Form::Recursive(critic) => critic.add_advantage(t),
+        }
+    }
+}
+
+/// Off-policy LSTDQ(lambda) / LSTD-Q(lambda) (Algorithm 1, section 2.4), in batch or in the
+/// recursive form of Appendix D.
 #[pyclass(module = "offnac._native")]
 pub struct NativeCritic {
-    builder: StatisticsBuilder,
-    total: Statistics,
-    delta: f64,
+    form: Form,
 }
 
 #[pymethods]
 impl NativeCritic {
-    /// A critic of dimension `dim` (q) with gamma, lambda, delta and the restart convention.
+    /// A critic of dimension `dim` (q) with gamma, lambda, delta and the restart convention;
+    /// `recursive` keeps B^{-1} by Sherman-Morrison from B = delta I (delta > 0).
     #[new]
-    fn new(dim: usize, gamma: f64, lam: f64, delta: f64, restart: &str) -> PyResult<Self> {
-        if dim == 0 {
-            return Err(lstd_error(LstdError::ZeroDimension));
-        }
+    fn new(
+        dim: usize,
+        gamma: f64,
+        lam: f64,
+        delta: f64,
+        restart: &str,
+        recursive: bool,
+    ) -> PyResult<Self> {
         let params = params(gamma, lam, delta, restart)?;
-        Ok(Self {
-            builder: StatisticsBuilder::new(dim, params),
-            total: Statistics::zeros(dim),
-            delta,
-        })
+        let form = if recursive {
+            Form::Recursive(RecursiveLstdq::new(dim, params).map_err(lstd_error)?)
+        } else {
+            if dim == 0 {
+                return Err(lstd_error(LstdError::ZeroDimension));
+            }
+            Form::Batch {
+                builder: StatisticsBuilder::new(dim, params),
+                total: Statistics::zeros(dim),
+                delta,
+            }
+        };
+        Ok(Self { form })
     }
 
     /// Adds one trajectory of off-policy LSTDQ(lambda): features (T + 1) x q, rewards T,
@@ -175,9 +215,8 @@ impl NativeCritic {
             start_weights: optional("start_weights", &start_weights)?,
             end: episode_end(end)?,
         };
-        let builder = &mut self.builder;
-        py.detach(|| builder.add(&arrays.view()))
-            .map_err(lstd_error)
+        let form = &mut self.form;
+        py.detach(|| form.add(&arrays.view())).map_err(lstd_error)
     }
 
     /// Adds one trajectory of off-policy LSTD-Q(lambda): state features (T + 1) x p,
@@ -203,12 +242,12 @@ impl NativeCritic {
             start_weights: optional("start_weights", &start_weights)?,
             end: episode_end(end)?,
         };
-        let builder = &mut self.builder;
-        py.detach(|| builder.add_advantage(&arrays.view()))
+        let form = &mut self.form;
+        py.detach(|| form.add_advantage(&arrays.view()))
             .map_err(lstd_error)
     }
 
-    /// (A, b, trajectories, samples) of everything added; A excludes delta I.
+    /// Batch form: (A, b, trajectories, samples) of everything added; A excludes delta I.
     #[allow(clippy::type_complexity)]
     fn statistics<'py>(
         &mut self,
@@ -219,134 +258,88 @@ impl NativeCritic {
         usize,
         u64,
     )> {
-        self.collect(py)?;
-        let a = self.total.a();
+        let (total, _) = self.collect(py)?;
+        let a = total.a();
         Ok((
-            matrix(py, self.total.dim(), |i, j| a[(i, j)])?,
-            PyArray1::from_slice(py, self.total.b()),
-            self.total.trajectories(),
-            self.total.samples(),
+            matrix(py, total.dim(), |i, j| a[(i, j)])?,
+            PyArray1::from_slice(py, total.b()),
+            total.trajectories(),
+            total.samples(),
         ))
     }
 
-    /// w = (A + delta I)^{-1} b and the 1-norm condition number of A + delta I.
+    /// Batch form: w = (A + delta I)^{-1} b and the 1-norm condition number of A + delta I.
     #[pyo3(signature = (max_condition=None))]
     fn solve<'py>(
         &mut self,
         py: Python<'py>,
         max_condition: Option<f64>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
-        self.collect(py)?;
-        let mut options = SolveOptions::new(self.delta).map_err(lstd_error)?;
+        let (total, delta) = self.collect(py)?;
+        let mut options = SolveOptions::new(delta).map_err(lstd_error)?;
         if let Some(limit) = max_condition {
             options = options.with_max_condition(limit).map_err(lstd_error)?;
         }
-        let total = &self.total;
         let solution = py
             .detach(|| total.solve_with(&options))
             .map_err(lstd_error)?;
         Ok((PyArray1::from_vec(py, solution.w), solution.condition))
     }
-}
 
-impl NativeCritic {
-    /// Moves what the builder holds into the running total.
-    fn collect(&mut self, py: Python<'_>) -> PyResult<()> {
-        let Self { builder, total, .. } = self;
-        py.detach(|| total.merge(&builder.finish()))
-            .map_err(lstd_error)
-    }
-}
-
-/// The recursive critic of Appendix D (Sherman-Morrison), for either trajectory kind.
-#[pyclass(module = "offnac._native")]
-pub struct NativeRecursiveCritic {
-    critic: RecursiveLstdq,
-}
-
-#[pymethods]
-impl NativeRecursiveCritic {
-    /// A recursive critic of dimension `dim`; B starts at delta I (delta > 0).
-    #[new]
-    fn new(dim: usize, gamma: f64, lam: f64, delta: f64, restart: &str) -> PyResult<Self> {
-        let params = params(gamma, lam, delta, restart)?;
-        Ok(Self {
-            critic: RecursiveLstdq::new(dim, params).map_err(lstd_error)?,
-        })
-    }
-
-    /// As `NativeCritic.add_q`, one Sherman-Morrison update per sample.
-    #[pyo3(signature = (features, rewards, rho, start_weights, end))]
-    fn add_q(
-        &mut self,
-        py: Python<'_>,
-        features: PyReadonlyArray2<'_, f64>,
-        rewards: PyReadonlyArray1<'_, f64>,
-        rho: Option<PyReadonlyArray1<'_, f64>>,
-        start_weights: Option<PyReadonlyArray1<'_, f64>>,
-        end: &str,
-    ) -> PyResult<()> {
-        let arrays = QArrays {
-            dim: features.shape()[1],
-            features: slice("features", &features)?,
-            rewards: slice("rewards", &rewards)?,
-            rho: optional("rho", &rho)?,
-            start_weights: optional("start_weights", &start_weights)?,
-            end: episode_end(end)?,
-        };
-        let critic = &mut self.critic;
-        py.detach(|| critic.add(&arrays.view())).map_err(lstd_error)
-    }
-
-    /// As `NativeCritic.add_advantage`, one Sherman-Morrison update per sample.
-    #[pyo3(signature = (state_features, advantage_features, rewards, rho, start_weights, end))]
-    fn add_advantage(
-        &mut self,
-        py: Python<'_>,
-        state_features: PyReadonlyArray2<'_, f64>,
-        advantage_features: PyReadonlyArray2<'_, f64>,
-        rewards: PyReadonlyArray1<'_, f64>,
-        rho: Option<PyReadonlyArray1<'_, f64>>,
-        start_weights: Option<PyReadonlyArray1<'_, f64>>,
-        end: &str,
-    ) -> PyResult<()> {
-        let arrays = AdvantageArrays {
-            state_dim: state_features.shape()[1],
-            state_features: slice("state_features", &state_features)?,
-            advantage_dim: advantage_features.shape()[1],
-            advantage_features: slice("advantage_features", &advantage_features)?,
-            rewards: slice("rewards", &rewards)?,
-            rho: optional("rho", &rho)?,
-            start_weights: optional("start_weights", &start_weights)?,
-            end: episode_end(end)?,
-        };
-        let critic = &mut self.critic;
-        py.detach(|| critic.add_advantage(&arrays.view()))
-            .map_err(lstd_error)
-    }
-
-    /// w = B^{-1} b after the last sample.
+    /// Recursive form: w = B^{-1} b after the last sample.
     fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut w = vec![0.0; self.critic.b().len()];
-        self.critic.weights_into(&mut w).map_err(lstd_error)?;
+        let critic = self.recursive()?;
+        let mut w = vec![0.0; critic.b().len()];
+        critic.weights_into(&mut w).map_err(lstd_error)?;
         Ok(PyArray1::from_vec(py, w))
     }
 
-    /// B^{-1} as a q x q matrix.
+    /// Recursive form: B^{-1} as a q x q matrix.
     fn inverse<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let inv = self.critic.inverse();
+        let inv = self.recursive()?.inverse();
         let q = inv.dim();
         let data = inv.inverse();
         matrix(py, q, |i, j| data[j * q + i])
     }
 
-    /// The accumulated b.
-    fn b<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.critic.b())
+    /// Recursive form: the accumulated b.
+    fn b<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, self.recursive()?.b()))
     }
 
-    /// (trajectories added, rank-one updates applied).
-    fn counts(&self) -> (usize, u64) {
-        (self.critic.trajectories(), self.critic.inverse().updates())
+    /// Recursive form: (trajectories added, rank-one updates applied).
+    fn counts(&self) -> PyResult<(usize, u64)> {
+        let critic = self.recursive()?;
+        Ok((critic.trajectories(), critic.inverse().updates()))
+    }
+}
+
+impl NativeCritic {
+    /// Batch form: moves what the builder holds into the running total, and returns the total
+    /// with delta.
+    fn collect(&mut self, py: Python<'_>) -> PyResult<(&Statistics, f64)> {
+        match &mut self.form {
+            Form::Batch {
+                builder,
+                total,
+                delta,
+            } => {
+                py.detach(|| total.merge(&builder.finish()))
+                    .map_err(lstd_error)?;
+                Ok((total, *delta))
+            }
+            Form::Recursive(_) => Err(PyTypeError::new_err(
+                "the recursive critic keeps no statistics to solve: use weights()",
+            )),
+        }
+    }
+
+    fn recursive(&self) -> PyResult<&RecursiveLstdq> {
+        match &self.form {
+            Form::Recursive(critic) => Ok(critic),
+            Form::Batch { .. } => Err(PyTypeError::new_err(
+                "the batch critic keeps no inverse: use solve()",
+            )),
+        }
     }
 }

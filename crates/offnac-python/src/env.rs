@@ -172,6 +172,18 @@ fn info_dict<'py>(py: Python<'py>, r: &StepRecord) -> PyResult<Bound<'py, PyDict
     Ok(info)
 }
 
+/// The picture of `render_mode="rgb_array"`: height x width x 3 bytes.
+fn picture<'py>(
+    py: Python<'py>,
+    episode: Option<&Episode>,
+    width: u32,
+    height: u32,
+) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+    let size = Picture::new(width, height).map_err(PyValueError::new_err)?;
+    let pixels = render::draw(&size, episode.map(|e| &e.task)).map_err(PyRuntimeError::new_err)?;
+    PyArray1::from_vec(py, pixels).reshape([height as usize, width as usize, 3])
+}
+
 /// The native core of one environment: the task, seeded anew at every reset.
 #[pyclass(module = "offnac._native")]
 pub struct CrankCore {
@@ -253,11 +265,7 @@ impl CrankCore {
         width: u32,
         height: u32,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
-        let picture = Picture::new(width, height).map_err(PyValueError::new_err)?;
-        let task = self.episode.as_ref().map(|e| &e.task);
-        let pixels = render::draw(&picture, task).map_err(PyRuntimeError::new_err)?;
-        let array = PyArray1::from_vec(py, pixels);
-        array.reshape([height as usize, width as usize, 3])
+        picture(py, self.episode.as_ref(), width, height)
     }
 }
 
@@ -303,6 +311,15 @@ impl Slot {
     }
 }
 
+/// What a vector step returns: observations N x 5, rewards, terminated, truncated, info.
+type VectorStep<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyDict>,
+);
+
 /// The native core of the vector form: N tasks stepped together, on a thread pool when asked.
 #[pyclass(module = "offnac._native")]
 pub struct CrankVectorCore {
@@ -332,17 +349,7 @@ impl CrankVectorCore {
         }
     }
 
-    #[allow(clippy::type_complexity)]
-    fn outputs<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyDict>,
-    )> {
+    fn outputs<'py>(&self, py: Python<'py>) -> PyResult<VectorStep<'py>> {
         let n = self.slots.len();
         let r: Vec<&StepRecord> = self.slots.iter().map(|s| &s.record).collect();
         let observations: Vec<f32> = r.iter().flat_map(|x| x.observation).collect();
@@ -415,20 +422,13 @@ impl CrankVectorCore {
     /// Steps every sub-environment, except those with `reset_mask[i]`, which begin a new
     /// episode from a start state drawn with `reset_seeds[i]` (their action is ignored).
     /// Returns (observations, rewards, terminated, truncated, info) as numpy arrays.
-    #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray1<'py, i64>,
         reset_seeds: PyReadonlyArray1<'py, u64>,
         reset_mask: PyReadonlyArray1<'py, bool>,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<VectorStep<'py>> {
         let n = self.slots.len();
         let actions = actions.as_array();
         let reset_seeds = reset_seeds.as_array();
@@ -490,10 +490,7 @@ impl CrankVectorCore {
                 self.slots.len()
             ))
         })?;
-        let picture = Picture::new(width, height).map_err(PyValueError::new_err)?;
-        let pixels = render::draw(&picture, slot.episode.as_ref().map(|e| &e.task))
-            .map_err(PyRuntimeError::new_err)?;
-        PyArray1::from_vec(py, pixels).reshape([height as usize, width as usize, 3])
+        picture(py, slot.episode.as_ref(), width, height)
     }
 }
 

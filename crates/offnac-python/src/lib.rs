@@ -7,11 +7,10 @@
 //!   ([`env::CrankCore`], one task) and of its native vector form ([`env::CrankVectorCore`],
 //!   N tasks stepped on a thread pool with the GIL released);
 //! - the CPG impulse policies of `hier-policy` (eq. 28-33), mapping observations to the
-//!   impulse probability of eq. 29 ([`policy::NativeFlatPolicy`],
-//!   [`policy::NativeHierarchicalPolicy`]);
+//!   impulse probability of eq. 29 ([`policy::NativePolicy`]);
 //! - the critics of `lstdq` on numpy arrays: off-policy LSTDQ(lambda) (Algorithm 1),
 //!   off-policy LSTD-Q(lambda) (section 2.4) and the Sherman-Morrison recursive form
-//!   (Appendix D) ([`critics::NativeCritic`], [`critics::NativeRecursiveCritic`]).
+//!   (Appendix D) ([`critics::NativeCritic`]).
 //!
 //! The Python package wraps these classes in the Gymnasium API and in numpy-friendly
 //! functions; `docs/python.md` has the observation encoding and the design choices. This crate
@@ -30,10 +29,8 @@ use pyo3::prelude::*;
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::CrankCore>()?;
     m.add_class::<env::CrankVectorCore>()?;
-    m.add_class::<policy::NativeFlatPolicy>()?;
-    m.add_class::<policy::NativeHierarchicalPolicy>()?;
+    m.add_class::<policy::NativePolicy>()?;
     m.add_class::<critics::NativeCritic>()?;
-    m.add_class::<critics::NativeRecursiveCritic>()?;
     m.add_function(wrap_pyfunction!(env::rust_step_seconds, m)?)?;
     m.add("OBSERVATION_DIM", env::OBSERVATION_DIM)?;
     m.add("D_MAX", env::D_MAX)?;

@@ -1,6 +1,6 @@
 //! The paper's CPG impulse policies (eq. 28-33) behind `offnac.FlatCpgPolicy` and
 //! `offnac.HierarchicalCpgPolicy`: an observation of the environment in, the impulse
-//! probability p of eq. 29 out.
+//! probability p of eq. 29 out. The parameterisations are those of `hier-policy`.
 
 use std::f64::consts::TAU;
 
@@ -42,50 +42,41 @@ fn checked_theta(theta: Vec<f64>, expected: usize, what: &str) -> PyResult<Vec<f
     Ok(theta)
 }
 
-/// p for every row of an N x 5 array of observations.
-fn probabilities<'py, F>(
-    py: Python<'py>,
-    observations: PyReadonlyArray2<'py, f64>,
-    p: F,
-) -> PyResult<Bound<'py, PyArray1<f64>>>
-where
-    F: Fn(&CpgObservation) -> f64,
-{
-    let shape = observations.shape();
-    if shape[1] != OBSERVATION_DIM {
-        return Err(PyValueError::new_err(format!(
-            "an observation has {OBSERVATION_DIM} entries (cos Lambda, sin Lambda, d, cos nu, sin nu), got {}",
-            shape[1]
-        )));
-    }
-    let rows = observations.as_array();
-    let mut out = Vec::with_capacity(shape[0]);
-    for row in rows.rows() {
-        let row = [row[0], row[1], row[2], row[3], row[4]];
-        if let Some(i) = row.iter().position(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "observation {} has a non-finite entry {} at position {i}",
-                out.len(),
-                row[i]
-            )));
-        }
-        out.push(p(&decode(&row)));
-    }
-    Ok(PyArray1::from_vec(py, out))
+/// Which of the paper's parameterisations of Psi^0.
+#[derive(Debug, Clone, Copy)]
+enum Form {
+    /// Eq. 30 or eq. 33.
+    Flat(FlatCpgPolicy),
+    /// Eq. 31-32.
+    Tree(HierarchicalCpgPolicy),
 }
 
-/// The flat CPG policy: eq. 30 (four parameters) or eq. 33 (32 parameters).
+/// A CPG impulse policy with its parameters: the flat policy of eq. 30 (four parameters) or
+/// eq. 33 (32 parameters), or the hierarchical one of section 4.3 (eq. 31-32, 62 parameters on
+/// a tree of height 5 over the 32 leaf Gaussians).
 #[pyclass(module = "offnac._native", frozen)]
-pub struct NativeFlatPolicy {
-    policy: FlatCpgPolicy,
+pub struct NativePolicy {
+    form: Form,
     theta: Vec<f64>,
 }
 
+impl NativePolicy {
+    /// p of eq. 29 at `o`.
+    fn probability(&self, o: &CpgObservation) -> f64 {
+        match &self.form {
+            Form::Flat(policy) => policy.impulse_probability(&self.theta, o),
+            Form::Tree(policy) => {
+                hier_policy::cpg::impulse_probability(policy.psi0(&self.theta, o), o.lambda)
+            }
+        }
+    }
+}
+
 #[pymethods]
-impl NativeFlatPolicy {
-    /// `basis` is "four" (eq. 30) or "thirty_two" (eq. 33).
-    #[new]
-    fn new(theta: Vec<f64>, basis: &str) -> PyResult<Self> {
+impl NativePolicy {
+    /// The flat policy; `basis` is "four" (eq. 30) or "thirty_two" (eq. 33).
+    #[staticmethod]
+    fn flat(theta: Vec<f64>, basis: &str) -> PyResult<Self> {
         let (policy, n) = match basis {
             "four" => (FlatCpgPolicy::four(), 4),
             "thirty_two" => (FlatCpgPolicy::thirty_two(), 32),
@@ -95,56 +86,26 @@ impl NativeFlatPolicy {
                 )));
             }
         };
-        let theta = checked_theta(theta, n, "the flat policy")?;
-        Ok(Self { policy, theta })
-    }
-
-    /// theta.
-    #[getter]
-    fn theta(&self) -> Vec<f64> {
-        self.theta.clone()
-    }
-
-    /// p of eq. 29 at (Lambda, d, nu).
-    fn impulse_probability_at(&self, lambda: f64, d: f64, nu: f64) -> f64 {
-        self.policy
-            .impulse_probability(&self.theta, &CpgObservation { lambda, d, nu })
-    }
-
-    /// p of eq. 29 for each row of an N x 5 array of observations.
-    fn impulse_probabilities<'py>(
-        &self,
-        py: Python<'py>,
-        observations: PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        probabilities(py, observations, |o| {
-            self.policy.impulse_probability(&self.theta, o)
+        Ok(Self {
+            form: Form::Flat(policy),
+            theta: checked_theta(theta, n, "the flat policy")?,
         })
     }
-}
 
-/// The hierarchical CPG policy of section 4.3 (eq. 31-32): 62 parameters on a tree of
-/// height 5 over the 32 leaf Gaussians.
-#[pyclass(module = "offnac._native", frozen)]
-pub struct NativeHierarchicalPolicy {
-    policy: HierarchicalCpgPolicy,
-    theta: Vec<f64>,
-}
-
-#[pymethods]
-impl NativeHierarchicalPolicy {
-    /// A policy with the 62 parameters `theta` (layer by layer, top first).
-    #[new]
-    fn new(theta: Vec<f64>) -> PyResult<Self> {
+    /// The hierarchical policy with the 62 parameters `theta` (layer by layer, top first).
+    #[staticmethod]
+    fn hierarchical(theta: Vec<f64>) -> PyResult<Self> {
         let policy = HierarchicalCpgPolicy::new();
         let n = policy.tree().parameter_count();
-        let theta = checked_theta(theta, n, "the hierarchical policy")?;
-        Ok(Self { policy, theta })
+        Ok(Self {
+            form: Form::Tree(policy),
+            theta: checked_theta(theta, n, "the hierarchical policy")?,
+        })
     }
 
-    /// The paper's initial parameters: layer 1 = `top`, every lower layer 1.
+    /// The paper's initial hierarchical parameters: layer 1 = `top`, every lower layer 1.
     #[staticmethod]
-    fn initial_theta(top: [f64; 2]) -> Vec<f64> {
+    fn initial_hierarchical_theta(top: [f64; 2]) -> Vec<f64> {
         HierarchicalCpgPolicy::new().initial_theta(top)
     }
 
@@ -156,8 +117,7 @@ impl NativeHierarchicalPolicy {
 
     /// p of eq. 29 at (Lambda, d, nu).
     fn impulse_probability_at(&self, lambda: f64, d: f64, nu: f64) -> f64 {
-        let o = CpgObservation { lambda, d, nu };
-        hier_policy::cpg::impulse_probability(self.policy.psi0(&self.theta, &o), lambda)
+        self.probability(&CpgObservation { lambda, d, nu })
     }
 
     /// p of eq. 29 for each row of an N x 5 array of observations.
@@ -166,8 +126,25 @@ impl NativeHierarchicalPolicy {
         py: Python<'py>,
         observations: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        probabilities(py, observations, |o| {
-            hier_policy::cpg::impulse_probability(self.policy.psi0(&self.theta, o), o.lambda)
-        })
+        let shape = observations.shape();
+        if shape[1] != OBSERVATION_DIM {
+            return Err(PyValueError::new_err(format!(
+                "an observation has {OBSERVATION_DIM} entries (cos Lambda, sin Lambda, d, cos nu, sin nu), got {}",
+                shape[1]
+            )));
+        }
+        let mut out = Vec::with_capacity(shape[0]);
+        for row in observations.as_array().rows() {
+            let row = [row[0], row[1], row[2], row[3], row[4]];
+            if let Some(i) = row.iter().position(|v| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "observation {} has a non-finite entry {} at position {i}",
+                    out.len(),
+                    row[i]
+                )));
+            }
+            out.push(self.probability(&decode(&row)));
+        }
+        Ok(PyArray1::from_vec(py, out))
     }
 }
