@@ -93,16 +93,19 @@ def python_env_seconds(env: gym.Env, steps: int, seed: int) -> float:
     return time.perf_counter() - begin
 
 
-def vector_seconds(num_envs: int, threads: int, steps: int, seed: int) -> float:
+def vector_seconds(num_envs: int, threads: int, steps: int, seed: int) -> tuple[float, float]:
+    """Wall time, and the CPUs the process had on average (its CPU time over the wall time:
+    near 2 when two threads really ran at once, near 1 when the machine gave it one core)."""
     env = gym.make_vec(ENV_ID, num_envs=num_envs, num_threads=threads)
     env.reset(seed=seed)
     batches = [np.full(num_envs, a, dtype=np.int64) for a in ACTIONS]
-    begin = time.perf_counter()
+    begin, cpu = time.perf_counter(), time.process_time()
     for t in range(steps):
         env.step(batches[t % len(batches)])
     elapsed = time.perf_counter() - begin
+    cpus = (time.process_time() - cpu) / elapsed
     env.close()
-    return elapsed
+    return elapsed, cpus
 
 
 def critic_data(q: int, trajectories: int, length: int, seed: int) -> list[dict]:
@@ -151,8 +154,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="target/python-speed.json")
     parser.add_argument("--steps", type=int, default=60_000, help="steps of the single environment per round")
-    parser.add_argument("--num-envs", type=int, default=32)
-    parser.add_argument("--vector-steps", type=int, default=5_000, help="vector steps per round")
+    parser.add_argument("--num-envs", type=int, default=64)
+    parser.add_argument("--vector-steps", type=int, default=2_500, help="vector steps per round")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="a tenth of the steps, 2 rounds")
@@ -172,15 +175,17 @@ def main() -> None:
             "rust_env_s": _native.rust_step_seconds("first_straight", args.seed, args.steps, ACTIONS),
             "python_bare_env_s": python_env_seconds(bare, args.steps, args.seed),
             "python_gymnasium_make_env_s": python_env_seconds(wrapped, args.steps, args.seed),
-            "vector_1_thread_s": vector_seconds(args.num_envs, 1, args.vector_steps, args.seed),
-            "vector_2_threads_s": vector_seconds(args.num_envs, 2, args.vector_steps, args.seed),
         }
+        row["vector_1_thread_s"], _ = vector_seconds(args.num_envs, 1, args.vector_steps, args.seed)
+        row["vector_2_threads_s"], row["vector_2_threads_cpus"] = vector_seconds(
+            args.num_envs, 2, args.vector_steps, args.seed
+        )
         row["offnac_critic_s"], _ = offnac_critic_seconds(data, 0.99, 0.9, 1e-6)
         row["numpy_lstdq0_s"], _ = numpy_lstdq0_seconds(data_stacked, 0.99, 1e-6)
         record["rounds"].append(row)
         print(f"round {r + 1}/{args.repeats}: " + ", ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
 
-    best = {k: min(row[k] for row in record["rounds"]) for k in record["rounds"][0]}
+    best = {k: min(row[k] for row in record["rounds"]) for k in record["rounds"][0] if k.endswith("_s")}
     env_steps_vector = args.num_envs * args.vector_steps
     rates = {
         "rust_env_steps_per_s": args.steps / best["rust_env_s"],
@@ -190,6 +195,7 @@ def main() -> None:
         "vector_2_threads_env_steps_per_s": env_steps_vector / best["vector_2_threads_s"],
         "offnac_critic_ms": 1e3 * best["offnac_critic_s"],
         "numpy_lstdq0_ms": 1e3 * best["numpy_lstdq0_s"],
+        "vector_2_threads_cpus_max": max(row["vector_2_threads_cpus"] for row in record["rounds"]),
     }
     ratios = {
         "binding_overhead_bare": rates["rust_env_steps_per_s"] / rates["python_bare_env_steps_per_s"],

@@ -1,6 +1,6 @@
 //! The crank course behind `offnac.CrankCourseEnv` and `offnac.CrankCourseVectorEnv`.
 //!
-//! One [`Episode`] is a [`CrankTask`] seeded for one Gymnasium episode. The task's own episode
+//! One `Episode` is a [`CrankTask`] seeded for one Gymnasium episode. The task's own episode
 //! rules stay in `bench-tasks` (reward -1 and the end on a wall contact, the restart after a
 //! pass); what Gymnasium owns is kept out of the task: the time limit (Gymnasium's
 //! `TimeLimit` for the single environment, `max_episode_steps` of the vector form) and the
