@@ -102,7 +102,7 @@ class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
         self, action: np.int64 | int
     ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """One control step (2 ms of simulated time): (obs, reward, terminated, truncated, info)."""
-        return self._core.step(action)
+        return self._core.step(int(action))
 
     def render(self) -> np.ndarray | None:
         """The course and the robot as an H x W x 3 uint8 array (``render_mode="rgb_array"``)."""
@@ -183,9 +183,7 @@ class CrankCourseVectorEnv(VectorEnv):
         for i, s in enumerate(seeds):
             if s is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(s)
-        task_seeds = np.array(
-            [rng.integers(_SEED_HIGH) for rng in self._rngs], dtype=np.uint64
-        )
+        task_seeds = np.array([self._rng(i).integers(_SEED_HIGH) for i in range(self.num_envs)], dtype=np.uint64)
         everyone = np.ones(self.num_envs, dtype=bool)
         actions = np.zeros(self.num_envs, dtype=np.int64)
         observations, _, _, _, info = self._core.step(actions, task_seeds, everyone)
@@ -207,10 +205,17 @@ class CrankCourseVectorEnv(VectorEnv):
         if mask.any():
             seeds = self._no_seeds.copy()
             for i in np.flatnonzero(mask):
-                seeds[i] = self._rngs[i].integers(_SEED_HIGH)
+                seeds[i] = self._rng(int(i)).integers(_SEED_HIGH)
         result = self._core.step(actions.astype(np.int64, copy=False), seeds, mask)
         self._autoreset = result[2] | result[3]
         return result
+
+    def _rng(self, i: int) -> np.random.Generator:
+        """Sub-environment i's generator (made by the first reset)."""
+        rng = self._rngs[i]
+        if rng is None:
+            raise RuntimeError("the vector environment must be reset before it is stepped")
+        return rng
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One picture per sub-environment (``render_mode="rgb_array"``)."""

@@ -84,6 +84,8 @@ def test_vector_metadata_spaces_and_info():
 
 def test_vector_render_and_errors():
     env = offnac.CrankCourseVectorEnv(num_envs=2, render_mode="rgb_array", width=90, height=120)
+    with pytest.raises(RuntimeError, match="episode"):
+        env.step(np.zeros(2, dtype=np.int64))
     env.reset(seed=0)
     frames = env.render()
     assert len(frames) == 2 and frames[0].shape == (120, 90, 3)
