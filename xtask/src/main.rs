@@ -2,6 +2,7 @@
 //! runs, files, progress bars, tables and figures; the learning lives in the library crates.
 //! Only this crate touches files and the terminal.
 
+mod cluster;
 mod experiments;
 mod figures;
 mod pictures;
@@ -62,7 +63,8 @@ struct RunArgs {
     /// Master seed: run i of an experiment draws its seed from it and i.
     #[arg(long, default_value_t = 2026)]
     seed: u64,
-    /// Threads for the runs (results do not depend on it).
+    /// Threads for the runs (results do not depend on it; default: SLURM_CPUS_PER_TASK in a
+    /// Slurm job that sets it, otherwise every core).
     #[arg(long)]
     jobs: Option<usize>,
     /// Output directory.
@@ -71,7 +73,8 @@ struct RunArgs {
     /// The quick form: fewer runs and episodes, labelled as quick everywhere.
     #[arg(long)]
     quick: bool,
-    /// Run only share I of N of the runs (for a cluster job array), e.g. 2/4.
+    /// Run only share I of N of the runs (for a cluster job array), e.g. 2/4 (default: in a
+    /// Slurm array task, the task's share of the array; otherwise every run).
     #[arg(long)]
     shard: Option<Shard>,
     /// Replace every method's step size alpha (use a separate --out).
@@ -184,18 +187,43 @@ pub(crate) struct RunContext {
     pub any_revision: bool,
 }
 
+/// The command line's checks, before any work. Inside a Slurm array task, the share comes
+/// from the task's variables when `--shard` is absent and the threads from
+/// `SLURM_CPUS_PER_TASK` when `--jobs` is (`cluster`); what was taken from Slurm is printed
+/// as the first line of output.
 fn context_of(args: &RunArgs) -> Result<RunContext> {
+    let env = cluster::process_environment;
+    let mut from_slurm = Vec::new();
     let jobs = match args.jobs {
         Some(0) => bail!("--jobs 0: at least one job is needed"),
         Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        None => match cluster::cpus_per_task(env)? {
+            Some(n) => {
+                from_slurm.push(format!("{n} jobs from SLURM_CPUS_PER_TASK"));
+                n
+            }
+            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        },
+    };
+    let shard = match args.shard {
+        Some(shard) => shard,
+        None => match cluster::array_share(env)? {
+            Some(share) => {
+                from_slurm.insert(0, share.to_string());
+                share.shard
+            }
+            None => Shard::ALL,
+        },
     };
     check_writable(&args.out)?;
+    if !from_slurm.is_empty() {
+        println!("{}", from_slurm.join("; "));
+    }
     Ok(RunContext {
         out: args.out.clone(),
         master_seed: args.seed,
         jobs,
-        shard: args.shard.unwrap_or(Shard::ALL),
+        shard,
         revision: summary::git_revision(),
         recompute: args.recompute,
         any_revision: args.any_revision,
@@ -246,8 +274,20 @@ fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
     run_plans(&ctx, &plans)?;
     for plan in &plans {
         let s = summary::write_summary(&args.out, plan, args.seed)?;
-        figures::learning_curves(&args.out, plan)?;
+        // The shares of an array finish at about the same time and would draw the same
+        // figures at once; `report` draws them when every share is done.
+        if shard == Shard::ALL {
+            figures::learning_curves(&args.out, plan)?;
+        }
         print_summary(&s);
+    }
+    if shard != Shard::ALL {
+        println!(
+            "share {}/{} done; `report {}` draws the figures once every share is done",
+            shard.index,
+            shard.count,
+            args.out.display()
+        );
     }
     if matches!(which, Which::Figures | Which::All) && shard == Shard::ALL {
         pictures::best_policy_pictures(&args.out, &plans[0])?;

@@ -54,7 +54,7 @@ pub fn sweep_plan(scale: &Scale) -> ExperimentPlan {
     )
 }
 
-/// Runs the sweep and writes `sweep/summary.md`.
+/// Runs the sweep and writes `sweep/summary.md` (a share of the runs only runs them).
 pub fn sweep(ctx: &RunContext, scale: &Scale) -> Result<()> {
     let (out, seed) = (ctx.out.as_path(), ctx.master_seed);
     let plan = sweep_plan(scale);
@@ -66,6 +66,15 @@ pub fn sweep(ctx: &RunContext, scale: &Scale) -> Result<()> {
         if scale.quick { " [quick]" } else { "" }
     );
     crate::run_plans(ctx, std::slice::from_ref(&plan))?;
+    if ctx.shard != crate::store::Shard::ALL {
+        // A share sees only its own runs; the same command without a share, once every share
+        // is done, reuses them all and writes the summary.
+        println!(
+            "share {}/{} done; run the sweep without a share to write sweep/summary.md",
+            ctx.shard.index, ctx.shard.count
+        );
+        return Ok(());
+    }
     let mut md = format!(
         "# Sweep of alpha and gamma (Table 1's task){}\n\n{} runs per setting, {} episodes, master seed {seed}. Normalised steps of length alpha for both methods; delta and beta at their defaults.\n\n| method | alpha | gamma | successful runs | runs with a pass | mean first pass |\n| --- | --- | --- | --- | --- | --- |\n",
         if scale.quick { " [quick]" } else { "" },
