@@ -4,11 +4,24 @@
 use std::path::Path;
 use std::process::Command;
 
+/// The binary, outside any Slurm array task the tests themselves may run in (whose variables
+/// would give it a share of the runs).
+fn binary() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
+    for name in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_MAX",
+        "SLURM_ARRAY_TASK_STEP",
+        "SLURM_ARRAY_TASK_COUNT",
+    ] {
+        c.env_remove(name);
+    }
+    c
+}
+
 fn xtask(args: &[&str]) {
-    let status = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .status()
-        .expect("xtask runs");
+    let status = binary().args(args).status().expect("xtask runs");
     assert!(status.success(), "xtask {args:?} failed");
 }
 

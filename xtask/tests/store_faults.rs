@@ -6,11 +6,24 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The binary, outside any Slurm array task the tests themselves may run in (whose variables
+/// would give it a share of the runs).
+fn binary() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
+    for name in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_MAX",
+        "SLURM_ARRAY_TASK_STEP",
+        "SLURM_ARRAY_TASK_COUNT",
+    ] {
+        c.env_remove(name);
+    }
+    c
+}
+
 fn xtask(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .output()
-        .expect("xtask runs")
+    binary().args(args).output().expect("xtask runs")
 }
 
 fn tiny_args<'a>(out: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
@@ -199,7 +212,7 @@ fn a_killed_reproduction_resumes_without_recomputing_or_leaving_temporaries() {
         "--out",
         out.to_str().unwrap(),
     ];
-    let mut child = Command::new(env!("CARGO_BIN_EXE_xtask"))
+    let mut child = binary()
         .args(args)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -228,10 +241,7 @@ fn a_killed_reproduction_resumes_without_recomputing_or_leaving_temporaries() {
     ));
     std::fs::write(&stale, b"half").unwrap();
 
-    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .output()
-        .unwrap();
+    let o = binary().args(args).output().unwrap();
     assert!(o.status.success());
     assert_eq!(std::fs::read(&first).unwrap(), kept);
     assert_eq!(
@@ -257,7 +267,7 @@ fn concurrent_shards_into_one_folder_equal_the_unsharded_run() {
     let spawned: Vec<_> = ["1/2", "2/2"]
         .iter()
         .map(|shard| {
-            Command::new(env!("CARGO_BIN_EXE_xtask"))
+            binary()
                 .args(tiny_args(&shared, &["--shard", shard]))
                 .stdout(std::process::Stdio::null())
                 .stderr(std::process::Stdio::null())
