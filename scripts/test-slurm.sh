@@ -22,6 +22,8 @@ fail() {
     exit 1
 }
 
+[ "$(id -u)" -eq 0 ] || fail "needs root: it installs packages and runs slurmd, which starts jobs as their users"
+
 missing=()
 for tool in slurmctld slurmd sbatch munged mungekey; do
     command -v "$tool" >/dev/null 2>&1 || missing+=("$tool")
