@@ -42,15 +42,16 @@ pub struct ArrayShare {
     pub step: u64,
     /// `SLURM_ARRAY_TASK_COUNT`.
     pub count: u64,
+    /// The last index, `min + (count - 1) step`.
+    pub max: u64,
 }
 
 impl std::fmt::Display for ArrayShare {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let max = self.min + (self.count - 1) * self.step;
         write!(
             f,
             "shard {}/{} from Slurm array task {} of {}-{}",
-            self.shard.index, self.shard.count, self.id, self.min, max
+            self.shard.index, self.shard.count, self.id, self.min, self.max
         )?;
         if self.step != 1 {
             write!(f, ":{}", self.step)?;
@@ -111,15 +112,18 @@ pub fn array_share(var: impl Fn(&str) -> Option<String>) -> Result<Option<ArrayS
             "task {id} is past the last of {count} tasks from {min} by {step}"
         ));
     }
-    if let Some(max) = var(ARRAY_MAX) {
-        let last = (count - 1)
-            .checked_mul(step)
-            .and_then(|span| span.checked_add(min));
-        if max.trim().parse::<u64>().ok() != last {
-            return inconsistent(format!(
-                "{count} tasks from {min} by {step} do not end at {ARRAY_MAX}={max}: the array is not a regular range"
-            ));
-        }
+    let Some(last) = (count - 1)
+        .checked_mul(step)
+        .and_then(|span| span.checked_add(min))
+    else {
+        return inconsistent(format!("{count} tasks from {min} by {step} overflow"));
+    };
+    if let Some(max) = var(ARRAY_MAX)
+        && max.trim().parse::<u64>().ok() != Some(last)
+    {
+        return inconsistent(format!(
+            "{count} tasks from {min} by {step} do not end at {ARRAY_MAX}={max}: the array is not a regular range"
+        ));
     }
     let shard = Shard {
         index: usize::try_from(position + 1).context("the array task's position")?,
@@ -131,6 +135,7 @@ pub fn array_share(var: impl Fn(&str) -> Option<String>) -> Result<Option<ArrayS
         min,
         step,
         count,
+        max: last,
     }))
 }
 
@@ -316,6 +321,17 @@ mod tests {
             &with(task(1, 0, 3, 1), "SLURM_ARRAY_TASK_COUNT", Some("0")),
             "at least 1",
         );
+    }
+
+    #[test]
+    fn a_range_past_the_integers_is_refused() {
+        let vars = vec![
+            ("SLURM_ARRAY_TASK_ID", "0".to_string()),
+            ("SLURM_ARRAY_TASK_MIN", "0".to_string()),
+            ("SLURM_ARRAY_TASK_STEP", u64::MAX.to_string()),
+            ("SLURM_ARRAY_TASK_COUNT", "3".to_string()),
+        ];
+        refused(&vars, "overflow");
     }
 
     #[test]
