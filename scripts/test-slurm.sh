@@ -10,7 +10,9 @@
 #   case 2: one task cancelled after its first run: the assembly never runs, a report of what
 #           is there is partial and names the missing runs; the task resubmitted alone computes
 #           just the runs it had not finished (every file written before keeps its bytes and
-#           mtime), the runs equal the unsharded run's and the summary is whole.
+#           mtime), the runs equal the unsharded run's and the summary is whole;
+#   case 3: a sweep as a 2-task array and its assembly (the sweep without a share) gives the
+#           unsharded sweep's run files and summary.
 # Exits non-zero when a check fails. KEEP_SLURM_TMP=1 keeps the temporary folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -320,5 +322,27 @@ diff <(results_of "$tmp/direct-longer/table1/summary.json") <(results_of "$summa
     fail "the summary after the resubmission differs from the direct run's"
 [ -z "$(find "$tmp/resumed" -name '*.tmp-*' -o -name '*.unreadable-*')" ] || fail "temporary or moved-aside files remain"
 say "case 2: task 2 had written $written of its 3 runs when cancelled; the resubmission computed $((3 - written))"
+
+# --- case 3: a sweep as a 2-task array; the assembly is the sweep itself.
+say "case 3: a sweep as a 2-task array"
+sweep=(sweep --runs 2 --episodes 2 --seed 13)
+"$xtask" "${sweep[@]}" --jobs 2 --out "$tmp/sweep-direct" >"$tmp/sweep-direct.log"
+ids=$(submit --tasks 2 -- "${sweep[@]}" --out "$tmp/sweep-array")
+array=$(job_of array <<<"$ids")
+assemble=$(job_of assemble <<<"$ids")
+wait_jobs "$array" "$assemble"
+expect_states "$array" COMPLETED 2
+expect_states "$assemble" COMPLETED 1
+for t in 0 1; do
+    grep -q "^share $((t + 1))/2 done; run the sweep without a share" "$tmp/jobs/slurm-off-nac-${array}_$t.out" ||
+        fail "sweep task $t did not leave the summary to the assembly"
+done
+[ "$(run_files "$tmp/sweep-direct" | wc -l)" -eq 96 ] || fail "the direct sweep wrote $(run_files "$tmp/sweep-direct" | wc -l) run files, not 24 settings x 2 runs x 2"
+[ "$(run_files "$tmp/sweep-direct")" = "$(run_files "$tmp/sweep-array")" ] || fail "the sweep array wrote other run files"
+while read -r f; do
+    cmp -s "$tmp/sweep-direct/$f" "$tmp/sweep-array/$f" || fail "$f differs between the direct sweep and the array"
+done < <(run_files "$tmp/sweep-direct")
+cmp -s "$tmp/sweep-direct/sweep/summary.md" "$tmp/sweep-array/sweep/summary.md" ||
+    fail "the sweep's summary differs: $(diff "$tmp/sweep-direct/sweep/summary.md" "$tmp/sweep-array/sweep/summary.md")"
 
 say "every check passed"
