@@ -19,17 +19,21 @@ pub enum Stage {
     Python,
     /// `scripts/test-browser.sh`: the replay page in headless Chromium.
     Browser,
+    /// `scripts/test-slurm.sh`: the reproduction as a Slurm job array on a single-node Slurm
+    /// that the script starts and stops.
+    Slurm,
 }
 
 impl Stage {
     /// Every stage, in the order they run.
-    pub const ALL: [Stage; 3] = [Stage::Rust, Stage::Python, Stage::Browser];
+    pub const ALL: [Stage; 4] = [Stage::Rust, Stage::Python, Stage::Browser, Stage::Slurm];
 
     fn name(self) -> &'static str {
         match self {
             Stage::Rust => "rust",
             Stage::Python => "python",
             Stage::Browser => "browser",
+            Stage::Slurm => "slurm",
         }
     }
 
@@ -47,6 +51,7 @@ impl Stage {
             }
             Stage::Python => script("test-python.sh"),
             Stage::Browser => script("test-browser.sh"),
+            Stage::Slurm => script("test-slurm.sh"),
         }
     }
 }
