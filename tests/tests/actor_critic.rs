@@ -199,7 +199,7 @@ fn direct<P: Policy<Observation = CpgObservation>>(
 ) -> Result<(Vec<f64>, Vec<f64>), lstdq::LstdError> {
     let (p, m) = (policy.value_dim(), block.len());
     let params = LstdParams::new(constants.gamma, constants.lambda, constants.delta)?;
-    let mut builder = StatisticsBuilder::new(p + m, params);
+    let mut builder = StatisticsBuilder::new(p + m, params).unwrap();
     let mut encoding = vec![0.0; policy.encoding_dim()];
     let kept = data.len().min(constants.capacity);
     for d in &data[data.len() - kept..] {

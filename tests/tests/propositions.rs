@@ -92,7 +92,7 @@ fn expected_statistics(
     who: Chooser,
     end: EpisodeEnd,
 ) -> Statistics {
-    let mut builder = StatisticsBuilder::new(critic.dim(mdp), params);
+    let mut builder = StatisticsBuilder::new(critic.dim(mdp), params).unwrap();
     let t_len = mdp.horizon;
     let mut g = vec![0.0; t_len];
     for path in mdp.enumerate(t_len, None) {
@@ -170,7 +170,7 @@ proptest! {
         let dim = critic.dim(&mdp);
 
         // Left: E_b of the off-policy statistics with g_t = f(s_t), weighted by P_b(tau).
-        let mut left = StatisticsBuilder::new(dim, params);
+        let mut left = StatisticsBuilder::new(dim, params).unwrap();
         for path in mdp.enumerate(horizon, None) {
             let prob = mdp.start[path.s[0]] * mdp.conditional_probability(&path, Chooser::Behaviour);
             let g: Vec<f64> = (0..horizon).map(|t| prob * mdp.f[path.s[t]]).collect();
@@ -179,7 +179,7 @@ proptest! {
         let left = left.finish();
 
         // Right: on-policy statistics of the sub-trajectories from each restart.
-        let mut right = StatisticsBuilder::new(dim, params);
+        let mut right = StatisticsBuilder::new(dim, params).unwrap();
         let mut state_dist = mdp.start.clone(); // P_b(s_k = s)
         for k in 0..horizon {
             let rest = horizon - k;
@@ -226,8 +226,8 @@ fn sampled_solution(
 ) -> Option<(Vec<f64>, Vec<f64>)> {
     let dim = critic.dim(mdp);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut builder = StatisticsBuilder::new(dim, params);
-    let mut total = Statistics::zeros(dim);
+    let mut builder = StatisticsBuilder::new(dim, params).unwrap();
+    let mut total = Statistics::zeros(dim).unwrap();
     let mut g = vec![0.0; mdp.horizon];
     g[0] = 1.0;
     let mut sum_u = vec![0.0; dim];

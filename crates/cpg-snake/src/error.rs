@@ -53,13 +53,15 @@ pub enum SnakeError {
         what: &'static str,
     },
     /// A snapshot from a differently configured simulator was handed to `restore`.
-    #[error(
-        "snapshot does not belong to this simulator (it has {links} links, this one {expected})"
-    )]
+    #[error("the snapshot was taken of another simulator: {difference}")]
     ForeignSnapshot {
-        /// Links in the snapshot.
-        links: usize,
-        /// Links in this simulator.
-        expected: usize,
+        /// The first parameter that differs, with both values, or that the walls differ.
+        difference: String,
+    },
+    /// The sensor was asked for a reading from non-finite points or a zero axis.
+    #[error("invalid sensor input: {reason}")]
+    InvalidSensorInput {
+        /// What is wrong.
+        reason: &'static str,
     },
 }

@@ -42,7 +42,7 @@ mod world;
 pub use cpg::{Cpg, joint_target, wrap_angle};
 pub use error::SnakeError;
 pub use geometry::{Point, Segment};
-pub use params::SnakeParams;
+pub use params::{F32_MAX_MAGNITUDE, F32_MIN_MAGNITUDE, MAX_COORDINATE, SnakeParams};
 pub use pose::{LinkPose, StartPose};
 pub use sensor::{Observation, SensorReading, sensor_reading};
 pub use snake::{Snake, StepReport};

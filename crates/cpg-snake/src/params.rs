@@ -9,6 +9,16 @@ use std::f64::consts::PI;
 /// parameter check refuses more links than that buffer holds.
 pub(crate) const MAX_LINKS: usize = 64;
 
+/// The smallest non-zero magnitude of a physical parameter: its square is still a normal f32.
+pub const F32_MIN_MAGNITUDE: f64 = 1e-15;
+/// The largest magnitude of a physical parameter: its square is still finite in f32.
+pub const F32_MAX_MAGNITUDE: f64 = 1e15;
+
+/// The largest |x| or |y| of a start position or a wall end point, in metres. f32 resolves
+/// 8e-6 m at 100 m, a few percent of what the robot travels in one control step; beyond it
+/// the motion would be rounded away (at x = 1e10 the robot cannot move at all).
+pub const MAX_COORDINATE: f64 = 100.0;
+
 /// The parameter check's message for `links`, spelled from [`MAX_LINKS`] (checked by a test).
 const LINKS_RANGE: &str = "must be in 2..=64";
 
@@ -178,7 +188,83 @@ impl SnakeParams {
         finite("delta_omega", self.delta_omega)?;
         non_negative("contact_margin", self.contact_margin)?;
         positive("max_speed", self.max_speed)?;
+        // rapier computes in f32: a value that passes the f64 checks above may still become 0
+        // or infinity there (a link mass of 1e-50 or 1e300), and then the robot stands still
+        // without an error. Every number handed to rapier, and the physics time step, must
+        // keep its magnitude in [F32_MIN_MAGNITUDE, F32_MAX_MAGNITUDE] (or be exactly 0 where
+        // 0 is allowed), so that products of two of them stay finite and normal in f32.
+        for (name, value) in [
+            ("link_length", self.link_length),
+            ("link_width", self.link_width),
+            ("link_mass", self.link_mass),
+            ("control_dt", self.control_dt),
+            ("physics_dt (control_dt / substeps)", self.physics_dt()),
+            ("gravity", self.gravity),
+            ("lateral_friction", self.lateral_friction),
+            ("rolling_friction", self.rolling_friction),
+            ("wall_friction", self.wall_friction),
+            ("servo_stiffness", self.servo_stiffness),
+            ("servo_damping", self.servo_damping),
+            ("max_torque", self.max_torque),
+            ("contact_margin", self.contact_margin),
+            ("max_speed", self.max_speed),
+        ] {
+            let magnitude = value.abs();
+            if magnitude != 0.0 && !(F32_MIN_MAGNITUDE..=F32_MAX_MAGNITUDE).contains(&magnitude) {
+                return Err(SnakeError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "outside the range the f32 physics keeps accurate (magnitude 1e-15 to 1e15, or 0 where allowed)",
+                });
+            }
+        }
         Ok(())
+    }
+
+    /// The first parameter in which `self` and `other` differ, with both values.
+    pub(crate) fn first_difference(&self, other: &Self) -> Option<(&'static str, f64, f64)> {
+        let pairs = [
+            ("links", self.links as f64, other.links as f64),
+            ("substeps", self.substeps as f64, other.substeps as f64),
+            (
+                "solver_iterations",
+                self.solver_iterations as f64,
+                other.solver_iterations as f64,
+            ),
+            ("link_length", self.link_length, other.link_length),
+            ("link_width", self.link_width, other.link_width),
+            ("link_mass", self.link_mass, other.link_mass),
+            ("control_dt", self.control_dt, other.control_dt),
+            ("gravity", self.gravity, other.gravity),
+            (
+                "lateral_friction",
+                self.lateral_friction,
+                other.lateral_friction,
+            ),
+            (
+                "rolling_friction",
+                self.rolling_friction,
+                other.rolling_friction,
+            ),
+            ("wall_friction", self.wall_friction, other.wall_friction),
+            (
+                "servo_stiffness",
+                self.servo_stiffness,
+                other.servo_stiffness,
+            ),
+            ("servo_damping", self.servo_damping, other.servo_damping),
+            ("max_torque", self.max_torque, other.max_torque),
+            ("xi1", self.xi1, other.xi1),
+            ("xi2", self.xi2, other.xi2),
+            ("xi3", self.xi3, other.xi3),
+            ("omega0", self.omega0, other.omega0),
+            ("delta_omega", self.delta_omega, other.delta_omega),
+            ("contact_margin", self.contact_margin, other.contact_margin),
+            ("max_speed", self.max_speed, other.max_speed),
+        ];
+        pairs
+            .into_iter()
+            .find(|(_, a, b)| a.to_bits() != b.to_bits())
     }
 }
 

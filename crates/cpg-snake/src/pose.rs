@@ -3,7 +3,7 @@
 
 use crate::cpg::joint_target;
 use crate::geometry::Point;
-use crate::{SnakeError, SnakeParams};
+use crate::{MAX_COORDINATE, SnakeError, SnakeParams};
 
 /// Where to put the robot: the head link's centre and the heading of the body axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +33,11 @@ impl StartPose {
         if !self.head.is_finite() {
             return Err(SnakeError::InvalidPose {
                 reason: "non-finite head position",
+            });
+        }
+        if self.head.x.abs() > MAX_COORDINATE || self.head.y.abs() > MAX_COORDINATE {
+            return Err(SnakeError::InvalidPose {
+                reason: "head position farther than MAX_COORDINATE (100 m) from the origin, where f32 physics would round the motion away",
             });
         }
         if !self.heading.is_finite() {

@@ -1,5 +1,6 @@
 //! The wall sensor of section 4.1: the observation `(Lambda, d, nu)` and the reading behind it.
 
+use crate::SnakeError;
 use crate::cpg::wrap_angle;
 use crate::geometry::{Point, Segment};
 use crate::world::World;
@@ -37,12 +38,44 @@ pub struct SensorReading {
 
 /// The sensor reading for a body at `com` with unit `axis` and sensor point `sensor_point`.
 /// Exposed for tests against hand-computed geometry.
+///
+/// Errors: [`SnakeError::NoWalls`] for no walls (there is no nearest wall, and the distance
+/// would be infinite), [`SnakeError::InvalidSensorInput`] for a non-finite point or axis, or
+/// a zero axis, [`SnakeError::InvalidWall`] for a non-finite wall end point.
 pub fn sensor_reading(
     walls: &[Segment],
     com: Point,
     axis: Point,
     sensor_point: Point,
-) -> SensorReading {
+) -> Result<SensorReading, SnakeError> {
+    if walls.is_empty() {
+        return Err(SnakeError::NoWalls);
+    }
+    if let Some(index) = walls
+        .iter()
+        .position(|w| !(w.a.is_finite() && w.b.is_finite()))
+    {
+        return Err(SnakeError::InvalidWall {
+            index,
+            reason: "non-finite end point",
+        });
+    }
+    if !(com.is_finite() && axis.is_finite() && sensor_point.is_finite()) {
+        return Err(SnakeError::InvalidSensorInput {
+            reason: "a point or the axis is not finite",
+        });
+    }
+    if axis.norm() == 0.0 {
+        return Err(SnakeError::InvalidSensorInput {
+            reason: "the axis is the zero vector",
+        });
+    }
+    Ok(nearest_wall(walls, com, axis, sensor_point))
+}
+
+/// The reading for inputs known to be valid (the simulator's own, walls checked at
+/// construction).
+fn nearest_wall(walls: &[Segment], com: Point, axis: Point, sensor_point: Point) -> SensorReading {
     let mut best = (f64::INFINITY, 0usize, sensor_point);
     for (i, w) in walls.iter().enumerate() {
         let q = w.closest_point(sensor_point);
@@ -93,6 +126,6 @@ impl World {
         };
         let head = self.head();
         let sensor_point = com + axis * (head - com).dot(axis);
-        sensor_reading(walls, com, axis, sensor_point)
+        nearest_wall(walls, com, axis, sensor_point)
     }
 }

@@ -235,7 +235,7 @@ impl Snake {
             step: self.step,
             contact: self.contact,
             fingerprint: self.fingerprint,
-            links: self.params.links,
+            params: self.params.clone(),
         }
     }
 
@@ -244,10 +244,13 @@ impl Snake {
     /// from the moment the snapshot was taken.
     pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), SnakeError> {
         if snapshot.fingerprint != self.fingerprint {
-            return Err(SnakeError::ForeignSnapshot {
-                links: snapshot.links,
-                expected: self.params.links,
-            });
+            let difference = match snapshot.params.first_difference(&self.params) {
+                Some((name, theirs, ours)) => {
+                    format!("its {name} is {theirs}, this simulator's is {ours}")
+                }
+                None => "its walls differ from this simulator's".to_string(),
+            };
+            return Err(SnakeError::ForeignSnapshot { difference });
         }
         self.world = snapshot.world.clone();
         self.cpg = snapshot.cpg;

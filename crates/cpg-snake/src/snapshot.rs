@@ -1,6 +1,7 @@
 //! A simulator state that can be restored: the rapier world, the CPG and the step counter,
 //! tagged with the fingerprint of the scene it belongs to.
 
+use crate::SnakeParams;
 use crate::cpg::Cpg;
 use crate::world::World;
 
@@ -12,7 +13,8 @@ pub struct Snapshot {
     pub(crate) step: u64,
     pub(crate) contact: bool,
     pub(crate) fingerprint: u64,
-    pub(crate) links: usize,
+    /// The parameters of the simulator it was taken of, to name what differs on a refusal.
+    pub(crate) params: SnakeParams,
 }
 
 impl std::fmt::Debug for Snapshot {

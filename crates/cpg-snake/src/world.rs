@@ -3,7 +3,7 @@
 use crate::fast_atan2::atan2;
 use crate::geometry::{Point, Segment};
 use crate::pose::{StartPose, posture};
-use crate::{SnakeError, SnakeParams};
+use crate::{MAX_COORDINATE, SnakeError, SnakeParams};
 use rapier2d::prelude::*;
 
 /// The collision group of the links: they meet walls, never each other.
@@ -36,6 +36,13 @@ pub(crate) fn check_walls(walls: &[Segment]) -> Result<(), SnakeError> {
             return Err(SnakeError::InvalidWall {
                 index,
                 reason: "non-finite end point",
+            });
+        }
+        let far = |p: Point| p.x.abs() > MAX_COORDINATE || p.y.abs() > MAX_COORDINATE;
+        if far(w.a) || far(w.b) {
+            return Err(SnakeError::InvalidWall {
+                index,
+                reason: "end point farther than MAX_COORDINATE (100 m) from the origin, beyond what f32 physics resolves",
             });
         }
         if w.length() <= 1e-9 {

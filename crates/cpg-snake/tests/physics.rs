@@ -149,30 +149,30 @@ fn sensor_matches_hand_computed_geometry() {
     let o = Point::new(0.0, 0.0);
     // Wall on the right at x = 1: d = 1, nu = -pi/2 wrapped = 3 pi / 2.
     let walls = [Segment::new(1.0, -5.0, 1.0, 5.0)];
-    let r = sensor_reading(&walls, o, up, o);
+    let r = sensor_reading(&walls, o, up, o).unwrap();
     assert!(
         (r.d - 1.0).abs() < 1e-15 && (r.nu - 1.5 * PI).abs() < 1e-15,
         "{r:?}"
     );
     // Wall on the left at x = -0.5: nu = pi / 2.
     let walls = [Segment::new(-0.5, -5.0, -0.5, 5.0)];
-    let r = sensor_reading(&walls, o, up, o);
+    let r = sensor_reading(&walls, o, up, o).unwrap();
     assert!(
         (r.d - 0.5).abs() < 1e-15 && (r.nu - FRAC_PI_2).abs() < 1e-15,
         "{r:?}"
     );
     // Wall straight ahead: nu = 0 exactly.
     let walls = [Segment::new(-3.0, 2.0, 3.0, 2.0)];
-    let r = sensor_reading(&walls, o, up, o);
+    let r = sensor_reading(&walls, o, up, o).unwrap();
     assert_eq!(r.nu, 0.0);
     assert!((r.d - 2.0).abs() < 1e-15);
     // Nearest point a hair clockwise of straight ahead: nu wraps to just below 2 pi, and a
     // deviation below the rounding of 2 pi gives 0, never 2 pi.
     let walls = [Segment::new(1e-3, 1.0, 5.0, 1.0)];
-    let r = sensor_reading(&walls, o, up, o);
+    let r = sensor_reading(&walls, o, up, o).unwrap();
     assert!(r.nu < TAU && (TAU - r.nu - 1e-3).abs() < 1e-9, "{r:?}");
     let walls = [Segment::new(1e-17, 1.0, 5.0, 1.0)];
-    let r = sensor_reading(&walls, o, up, o);
+    let r = sensor_reading(&walls, o, up, o).unwrap();
     assert!(r.nu < TAU && (r.nu == 0.0 || TAU - r.nu < 1e-15), "{r:?}");
     // The nearest of several walls wins; the diagonal wall y = x + 3 is 3 / sqrt 2 away at
     // 135 degrees, i.e. 45 degrees left of +y.
@@ -180,7 +180,7 @@ fn sensor_matches_hand_computed_geometry() {
         Segment::new(-3.0, 0.0, 1.0, 4.0),
         Segment::new(5.0, -5.0, 5.0, 5.0),
     ];
-    let r = sensor_reading(&walls, o, up, o);
+    let r = sensor_reading(&walls, o, up, o).unwrap();
     assert_eq!(r.nearest_wall, 0);
     assert!(
         (r.d - 3.0 / 2f64.sqrt()).abs() < 1e-12 && (r.nu - PI / 4.0).abs() < 1e-12,

@@ -45,6 +45,21 @@ pub struct CpgObservation {
     pub nu: f64,
 }
 
+impl CpgObservation {
+    /// `Ok` when Lambda, d and nu are finite; the policies refuse anything else (through
+    /// `nac::Policy::check_observation`) instead of encoding it as NaN.
+    pub fn check(&self) -> Result<(), String> {
+        for (name, value) in [("Lambda", self.lambda), ("d", self.d), ("nu", self.nu)] {
+            if !value.is_finite() {
+                return Err(format!(
+                    "the CPG observation's {name} = {value} is not finite"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The logit u = Psi^0 cos(Lambda - 1.5) - 10 of eq. 29, so that p = 1 / (1 + e^-u).
 pub fn impulse_logit(psi0: f64, lambda: f64) -> f64 {
     psi0 * (lambda - PHASE_OFFSET).cos() - LOGIT_BIAS
@@ -58,10 +73,11 @@ pub fn impulse_probability(psi0: f64, lambda: f64) -> f64 {
 /// log of eq. 28, Bi(1, p) at `action`, from the logit u: log p = -softplus(-u) and
 /// log(1 - p) = -softplus(u), both exact for large |u|.
 pub(crate) fn bernoulli_log_probability(logit: f64, action: usize) -> f64 {
-    if action == IMPULSE {
-        -softplus(-logit)
-    } else {
-        -softplus(logit)
+    match action {
+        IMPULSE => -softplus(-logit),
+        NO_IMPULSE => -softplus(logit),
+        // Outside the action set {0, 1}: probability zero, as the `Policy` trait asks.
+        _ => f64::NEG_INFINITY,
     }
 }
 
@@ -148,6 +164,20 @@ impl FlatCpgPolicy {
         impulse_probability(self.psi0(theta, observation), observation.lambda)
     }
 
+    /// The unchecked trait methods' contract: a theta or an encoding of another length is a
+    /// programmer error (the learners check theta once; outside callers use
+    /// `Policy::checked_log_probability`), refused loudly instead of read partially.
+    fn check_lengths(&self, theta: &[f64], encoding: &[f64]) {
+        assert!(
+            theta.len() == self.dim() && encoding.len() == 1 + self.dim(),
+            "FlatCpgPolicy called with theta of length {} and an encoding of length {}, but it has {} parameters and encodings of length {}",
+            theta.len(),
+            encoding.len(),
+            self.dim(),
+            1 + self.dim()
+        );
+    }
+
     fn dim(&self) -> usize {
         match self.basis {
             FlatBasis::Four => 4,
@@ -173,6 +203,10 @@ impl Policy for FlatCpgPolicy {
 
     fn value_dim(&self) -> usize {
         self.dim()
+    }
+
+    fn check_observation(&self, observation: &CpgObservation) -> Result<(), String> {
+        observation.check()
     }
 
     fn encode(&self, observation: &CpgObservation, encoding: &mut [f64]) {
@@ -211,6 +245,7 @@ impl Policy for FlatCpgPolicy {
     }
 
     fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
+        self.check_lengths(theta, encoding);
         let logit = encoding[0] * dot(theta, &encoding[1..]) - LOGIT_BIAS;
         bernoulli_log_probability(logit, action)
     }
@@ -223,6 +258,7 @@ impl Policy for FlatCpgPolicy {
         block: Range<usize>,
         features: &mut [f64],
     ) -> f64 {
+        self.check_lengths(theta, encoding);
         let cos_phase = encoding[0];
         let logit = cos_phase * dot(theta, &encoding[1..]) - LOGIT_BIAS;
         let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
@@ -237,6 +273,7 @@ impl Policy for FlatCpgPolicy {
     }
 
     fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
+        self.check_lengths(theta, encoding);
         let logit = encoding[0] * dot(theta, &encoding[1..]) - LOGIT_BIAS;
         if rng.random::<f64>() < logistic(logit) {
             IMPULSE

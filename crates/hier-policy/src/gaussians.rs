@@ -92,6 +92,9 @@ pub fn leaf_basis(d: f64, nu: f64, out: &mut [f64; LEAVES]) {
     normalised_gaussians(d, nu, &mu_d, &mu_nu, LEAF_SIGMA_D, LEAF_SIGMA_NU, out);
 }
 
+/// |d| beyond which the basis no longer changes (m).
+const D_CLAMP: f64 = 1e3;
+
 /// Reduces an angle to [0, 2 pi), the sensor's range.
 pub fn wrap_angle(nu: f64) -> f64 {
     let wrapped = nu.rem_euclid(2.0 * PI);
@@ -112,6 +115,10 @@ fn normalised_gaussians(
     out: &mut [f64],
 ) {
     let nu = wrap_angle(nu);
+    // Beyond a kilometre from every centre the basis is one-hot on the nearest centre in d
+    // already; clamping keeps (d - mu)^2 finite, so that a huge d (1e300) gives that one-hot
+    // distribution instead of -inf - (-inf) = NaN.
+    let d = d.clamp(-D_CLAMP, D_CLAMP);
     let (inv_d, inv_nu) = (0.5 / (sigma_d * sigma_d), 0.5 / (sigma_nu * sigma_nu));
     let mut max_exponent = f64::NEG_INFINITY;
     for i in 0..out.len() {

@@ -146,6 +146,10 @@ impl Policy for HierarchicalCpgPolicy {
         LEAVES
     }
 
+    fn check_observation(&self, observation: &CpgObservation) -> Result<(), String> {
+        observation.check()
+    }
+
     fn encode(&self, observation: &CpgObservation, encoding: &mut [f64]) {
         encoding[0] = (observation.lambda - PHASE_OFFSET).cos();
         let mut leaves = [0.0; LEAVES];

@@ -46,7 +46,7 @@ fn build_and_solve(c: &mut Criterion) {
         let (p, m) = (q / 2, q - q / 2);
         let trajectories = data(p, m, q as u64);
         let params = LstdParams::new(0.999, 0.999, 1e-6).unwrap();
-        let mut builder = StatisticsBuilder::new(q, params);
+        let mut builder = StatisticsBuilder::new(q, params).unwrap();
         group.bench_with_input(BenchmarkId::new("off_policy_lstd_q", q), &q, |b, _| {
             b.iter(|| {
                 for d in &trajectories {

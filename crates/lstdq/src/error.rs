@@ -75,9 +75,10 @@ pub enum LstdError {
         /// The offending value.
         value: f64,
     },
-    /// The eligibility trace grows beyond the range of `f64` (products of large rho).
+    /// The eligibility trace grows beyond the range of `f64` (products of large rho, or
+    /// huge features).
     #[error(
-        "trajectory {trajectory}, step {step}: the eligibility trace overflows (bound {bound:e}); the importance ratios are too large"
+        "trajectory {trajectory}, step {step}: the eligibility trace overflows (bound {bound:e}); the importance ratios or the features are too large"
     )]
     TraceOverflow {
         /// Index of the trajectory.
@@ -86,6 +87,44 @@ pub enum LstdError {
         step: usize,
         /// The bound on the trace norm at that step.
         bound: f64,
+    },
+    /// The trace stays finite but its products with the features and rewards, summed into A
+    /// and b, overflow `f64`: the rewards or the features are too large.
+    #[error(
+        "trajectory {trajectory}, step {step}: the sums z (phi - gamma rho phi')' and z r overflow (bound {bound:e}); the rewards or the features are too large"
+    )]
+    ProductOverflow {
+        /// Index of the trajectory.
+        trajectory: usize,
+        /// First step at which the bound is no longer finite.
+        step: usize,
+        /// The bound on the summed products at that step.
+        bound: f64,
+    },
+    /// A dimension so large that a buffer of the critic cannot be allocated: its size
+    /// overflows `usize` or the memory is not available.
+    #[error(
+        "dimension {dim} is too large: the {what} cannot be allocated (its size overflows or the memory is not available)"
+    )]
+    TooLarge {
+        /// Which buffer.
+        what: &'static str,
+        /// The dimension that was asked for.
+        dim: usize,
+    },
+    /// The recursive inverse has lost its accuracy: w = B^-1 b no longer solves B w = b.
+    /// Sherman-Morrison accumulates rounding errors that grow with the condition of B; the
+    /// batch solve ([`Statistics::solve`](crate::Statistics::solve)) does not.
+    #[error(
+        "the recursive inverse has lost its accuracy: the relative residual ||B w - b|| / (||B|| ||w|| + ||b||) = {residual:e} exceeds {limit:e} (1-norm condition estimate {condition:e}); B is ill-conditioned or the features are badly scaled"
+    )]
+    LostAccuracy {
+        /// The relative residual in the 1-norm.
+        residual: f64,
+        /// The largest residual accepted.
+        limit: f64,
+        /// ||B||_1 ||B^-1||_1 with the B^-1 that is kept.
+        condition: f64,
     },
     /// Two statistics of different dimension were merged.
     #[error("cannot merge statistics of dimension {found} into statistics of dimension {expected}")]

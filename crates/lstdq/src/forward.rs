@@ -65,7 +65,7 @@ pub fn q_statistics(
             trajectory.features[t * q..(t + 1) * q].to_vec()
         }
     };
-    let mut stats = Statistics::zeros(q);
+    let mut stats = Statistics::zeros(q)?;
     for t in 0..t_len {
         let c = trace_weight_direct(params, &rho, &g, t);
         let horizon = t_len - t;
@@ -116,7 +116,7 @@ pub fn advantage_statistics(
     let gl = params.gamma() * params.lambda();
     let rho: Vec<f64> = (0..t_len).map(|t| valid.rho(t)).collect();
     let g: Vec<f64> = (0..t_len).map(|t| valid.start_weight(t)).collect();
-    let mut stats = Statistics::zeros(q);
+    let mut stats = Statistics::zeros(q)?;
     let mut phi_k = vec![0.0; q];
     let mut diff = vec![0.0; q];
     for k in 0..t_len {

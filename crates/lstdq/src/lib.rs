@@ -27,7 +27,7 @@
 //! let rewards = [0.0, 1.0, 0.0];
 //! let rho = [1.0, 0.5, 2.0, 1.0]; // pi / b for a_0..a_3
 //! let params = LstdParams::new(0.9, 0.8, 1e-6)?;
-//! let mut builder = StatisticsBuilder::new(2, params);
+//! let mut builder = StatisticsBuilder::new(2, params)?;
 //! builder.add(&QTrajectory::new(2, &features, &rewards, EpisodeEnd::Truncated).with_rho(&rho))?;
 //! let solution = builder.finish().solve(params.delta())?;
 //! assert_eq!(solution.w.len(), 2);
@@ -41,6 +41,7 @@
 //! lstdq knows nothing about policies or physics: rho and g arrive as numbers. Every input is
 //! checked; a bad one returns a [`LstdError`] naming the trajectory and step.
 
+mod alloc;
 mod error;
 pub mod forward;
 mod params;
@@ -52,7 +53,7 @@ mod trajectory;
 
 pub use error::LstdError;
 pub use params::{LstdParams, RestartConvention};
-pub use sherman_morrison::{RecursiveInverse, RecursiveLstdq};
+pub use sherman_morrison::{MAX_RECURSIVE_RESIDUAL, RecursiveInverse, RecursiveLstdq};
 pub use solve::{DEFAULT_MAX_CONDITION, Solution, SolveOptions};
 pub use statistics::{Statistics, StatisticsBuilder};
 pub use trajectory::{AdvantageTrajectory, EpisodeEnd, QTrajectory};

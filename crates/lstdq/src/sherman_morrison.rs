@@ -1,48 +1,66 @@
 //! The recursive inverse of Appendix D: B^{-1} updated sample by sample by the
 //! Sherman-Morrison formula (eq. 37), so that w can be read after any sample in O(q^2).
 
+use crate::alloc::zeros;
+use crate::solve::DEFAULT_MAX_CONDITION;
 use crate::trace::{TraceScratch, check_trace_bound, for_each_sample};
 use crate::trajectory::SampleSource;
 use crate::{AdvantageTrajectory, LstdError, LstdParams, QTrajectory};
+
+/// The largest relative residual ||B w - b||_1 / (||B||_1 ||w||_1 + ||b||_1) that
+/// [`RecursiveLstdq::weights`] accepts. A backward-stable solve leaves about q eps cond(B);
+/// beyond 1e-6 fewer than six digits of w are trustworthy.
+pub const MAX_RECURSIVE_RESIDUAL: f64 = 1e-6;
 
 /// The inverse of B = delta I + sum_i x_i y_i', kept up to date by eq. 37:
 /// (C + x y')^{-1} = C^{-1} - C^{-1} x y' C^{-1} / (1 + y' C^{-1} x).
 ///
 /// B is not symmetric (x is a trace, y a feature difference), so the general rank-one form is
 /// used: the row vector y' C^{-1} is computed on its own, never taken as (C^{-1} y)'.
-/// Each update is O(q^2) and allocates nothing.
+/// Each update is O(q^2) and allocates nothing. B itself is kept beside its inverse, so that
+/// the conditioning of B and the accuracy of the kept inverse can be checked
+/// ([`RecursiveInverse::condition`], [`RecursiveLstdq::weights`]).
 #[derive(Debug, Clone)]
 pub struct RecursiveInverse {
     q: usize,
     /// Column-major q x q.
     inverse: Vec<f64>,
+    /// B, column-major q x q.
+    matrix: Vec<f64>,
     u: Vec<f64>,
     v: Vec<f64>,
     updates: u64,
 }
 
 impl RecursiveInverse {
-    /// Starts from B = delta I, so B^{-1} = I / delta; delta must be positive and finite.
+    /// Starts from B = delta I, so B^{-1} = I / delta; delta must be positive and finite, and
+    /// so must 1 / delta (a subnormal delta is refused).
+    ///
+    /// Errors: [`LstdError::ZeroDimension`], [`LstdError::InvalidParameter`] for delta,
+    /// [`LstdError::TooLarge`] when the two q x q matrices cannot be allocated.
     pub fn new(dim: usize, delta: f64) -> Result<Self, LstdError> {
         if dim == 0 {
             return Err(LstdError::ZeroDimension);
         }
-        if !(delta.is_finite() && delta > 0.0) {
+        if !(delta.is_finite() && delta > 0.0 && (1.0 / delta).is_finite()) {
             return Err(LstdError::InvalidParameter {
                 name: "delta",
                 value: delta,
-                range: "(0, inf) (the recursive inverse starts from (delta I)^-1)",
+                range: "(0, inf) with 1/delta finite (the recursive inverse starts from (delta I)^-1)",
             });
         }
-        let mut inverse = vec![0.0; dim * dim];
+        let mut inverse = zeros(dim, dim, "inverse B^-1", dim)?;
+        let mut matrix = zeros(dim, dim, "matrix B", dim)?;
         for i in 0..dim {
             inverse[i * dim + i] = 1.0 / delta;
+            matrix[i * dim + i] = delta;
         }
         Ok(Self {
             q: dim,
             inverse,
-            u: vec![0.0; dim],
-            v: vec![0.0; dim],
+            matrix,
+            u: zeros(dim, 1, "update vector", dim)?,
+            v: zeros(dim, 1, "update vector", dim)?,
             updates: 0,
         })
     }
@@ -62,6 +80,18 @@ impl RecursiveInverse {
         &self.inverse
     }
 
+    /// B = delta I + sum_i x_i y_i', column-major q x q.
+    pub fn matrix(&self) -> &[f64] {
+        &self.matrix
+    }
+
+    /// The 1-norm condition estimate ||B||_1 ||B^-1||_1 with the kept inverse (infinite when
+    /// either is not finite).
+    pub fn condition(&self) -> f64 {
+        let c = column_norm(&self.matrix, self.q) * column_norm(&self.inverse, self.q);
+        if c.is_nan() { f64::INFINITY } else { c }
+    }
+
     /// B <- B + x y' (eq. 37). Refuses, leaving B^{-1} unchanged, when the denominator
     /// 1 + y' B^{-1} x vanishes to rounding (the updated B is singular).
     pub fn rank_one_update(&mut self, x: &[f64], y: &[f64]) -> Result<(), LstdError> {
@@ -71,7 +101,8 @@ impl RecursiveInverse {
         self.update_unchecked(x, y)
     }
 
-    /// out = B^{-1} v.
+    /// out = B^{-1} v; [`LstdError::NonFiniteStatistics`] when the product overflows (the
+    /// inverse has grown beyond the range of `f64`).
     pub fn apply(&self, v: &[f64], out: &mut [f64]) -> Result<(), LstdError> {
         check_vector("v", self.q, v)?;
         check_vector("out", self.q, out)?;
@@ -81,6 +112,9 @@ impl RecursiveInverse {
             for (o, c) in out.iter_mut().zip(col) {
                 *o += vj * c;
             }
+        }
+        if out.iter().any(|o| !o.is_finite()) {
+            return Err(LstdError::NonFiniteStatistics);
         }
         Ok(())
     }
@@ -118,9 +152,23 @@ impl RecursiveInverse {
                 *c -= f * ui;
             }
         }
+        // B += x y', column j gains y_j x.
+        for (j, yj) in y.iter().enumerate() {
+            let col = &mut self.matrix[j * q..(j + 1) * q];
+            for (c, xi) in col.iter_mut().zip(x) {
+                *c += yj * xi;
+            }
+        }
         self.updates += 1;
         Ok(())
     }
+}
+
+/// The largest column sum of absolute values of a column-major q x q matrix.
+fn column_norm(m: &[f64], q: usize) -> f64 {
+    m.chunks(q.max(1))
+        .map(|col| col.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
 }
 
 fn check_vector(what: &'static str, q: usize, x: &[f64]) -> Result<(), LstdError> {
@@ -151,8 +199,9 @@ fn check_vector(what: &'static str, q: usize, x: &[f64]) -> Result<(), LstdError
 pub struct RecursiveLstdq {
     params: LstdParams,
     inverse: RecursiveInverse,
-    /// B^{-1} and b before the trajectory being added, restored if it fails.
+    /// B^{-1}, B and b before the trajectory being added, restored if it fails.
     backup: Vec<f64>,
+    matrix_backup: Vec<f64>,
     b_backup: Vec<f64>,
     b: Vec<f64>,
     scratch: TraceScratch,
@@ -166,10 +215,11 @@ impl RecursiveLstdq {
         Ok(Self {
             params,
             inverse,
-            backup: vec![0.0; dim * dim],
-            b_backup: vec![0.0; dim],
-            b: vec![0.0; dim],
-            scratch: TraceScratch::new(dim),
+            backup: zeros(dim, dim, "backup of B^-1", dim)?,
+            matrix_backup: zeros(dim, dim, "backup of B", dim)?,
+            b_backup: zeros(dim, 1, "backup of b", dim)?,
+            b: zeros(dim, 1, "vector b", dim)?,
+            scratch: TraceScratch::new(dim)?,
             trajectories: 0,
         })
     }
@@ -187,18 +237,25 @@ impl RecursiveLstdq {
         self.run(&valid)
     }
 
-    /// w = B^{-1} b after the last sample, written into `out`.
+    /// w = B^{-1} b after the last sample, written into `out`, checked as
+    /// [`RecursiveLstdq::weights`] checks it (on error `out` holds the unchecked product).
     pub fn weights_into(&self, out: &mut [f64]) -> Result<(), LstdError> {
-        self.inverse.apply(&self.b, out)
+        self.inverse.apply(&self.b, out)?;
+        self.check_weights(out)
     }
 
     /// w = B^{-1} b after the last sample.
-    pub fn weights(&self) -> Vec<f64> {
-        let mut out = vec![0.0; self.b.len()];
-        self.inverse
-            .apply(&self.b, &mut out)
-            .expect("dimensions agree by construction");
-        out
+    ///
+    /// The recursion has no pivoting, so its rounding errors grow with the condition of B;
+    /// w is returned only when it is finite, B is finite, the condition estimate
+    /// ||B||_1 ||B^-1||_1 is at most [`DEFAULT_MAX_CONDITION`] and the relative residual
+    /// ||B w - b||_1 / (||B||_1 ||w||_1 + ||b||_1) is at most [`MAX_RECURSIVE_RESIDUAL`].
+    /// Otherwise [`LstdError::NonFiniteStatistics`], [`LstdError::IllConditioned`] or
+    /// [`LstdError::LostAccuracy`].
+    pub fn weights(&self) -> Result<Vec<f64>, LstdError> {
+        let mut out = zeros(self.b.len(), 1, "weights", self.b.len())?;
+        self.weights_into(&mut out)?;
+        Ok(out)
     }
 
     /// The inverse and its update count.
@@ -216,9 +273,51 @@ impl RecursiveLstdq {
         self.trajectories
     }
 
+    fn check_weights(&self, w: &[f64]) -> Result<(), LstdError> {
+        let q = self.inverse.q;
+        let matrix = &self.inverse.matrix;
+        if w.iter()
+            .chain(matrix)
+            .chain(&self.b)
+            .any(|v| !v.is_finite())
+        {
+            return Err(LstdError::NonFiniteStatistics);
+        }
+        let condition = self.inverse.condition();
+        if condition > DEFAULT_MAX_CONDITION {
+            return Err(LstdError::IllConditioned {
+                condition,
+                limit: DEFAULT_MAX_CONDITION,
+            });
+        }
+        // r = B w - b, column by column.
+        let mut residual: Vec<f64> = self.b.iter().map(|v| -v).collect();
+        for (j, wj) in w.iter().enumerate() {
+            for (r, c) in residual.iter_mut().zip(&matrix[j * q..(j + 1) * q]) {
+                *r += c * wj;
+            }
+        }
+        let l1 = |x: &[f64]| x.iter().map(|v| v.abs()).sum::<f64>();
+        let scale = column_norm(matrix, q) * l1(w) + l1(&self.b);
+        let relative = if scale > 0.0 {
+            l1(&residual) / scale
+        } else {
+            0.0
+        };
+        if relative.is_nan() || relative > MAX_RECURSIVE_RESIDUAL {
+            return Err(LstdError::LostAccuracy {
+                residual: relative,
+                limit: MAX_RECURSIVE_RESIDUAL,
+                condition,
+            });
+        }
+        Ok(())
+    }
+
     fn run<S: SampleSource>(&mut self, source: &S) -> Result<(), LstdError> {
         check_trace_bound(source, &self.params, self.trajectories)?;
         self.backup.copy_from_slice(self.inverse.inverse());
+        self.matrix_backup.copy_from_slice(self.inverse.matrix());
         let updates_before = self.inverse.updates;
         self.b_backup.copy_from_slice(&self.b);
         let mut failure = None;
@@ -244,6 +343,7 @@ impl RecursiveLstdq {
         });
         if let Some(e) = failure {
             self.inverse.inverse.copy_from_slice(&self.backup);
+            self.inverse.matrix.copy_from_slice(&self.matrix_backup);
             self.inverse.updates = updates_before;
             self.b.copy_from_slice(&self.b_backup);
             return Err(e);

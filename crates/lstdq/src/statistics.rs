@@ -20,14 +20,15 @@ pub struct Statistics {
 }
 
 impl Statistics {
-    /// Zero statistics of dimension q.
-    pub fn zeros(dim: usize) -> Self {
-        Self {
-            a: Mat::zeros(dim, dim),
-            b: vec![0.0; dim],
+    /// Zero statistics of dimension q; [`LstdError::TooLarge`] when A (q x q) cannot be
+    /// allocated.
+    pub fn zeros(dim: usize) -> Result<Self, LstdError> {
+        Ok(Self {
+            a: crate::alloc::zero_matrix(dim, dim, "matrix A", dim)?,
+            b: crate::alloc::zeros(dim, 1, "vector b", dim)?,
             trajectories: 0,
             samples: 0,
-        }
+        })
     }
 
     /// Statistics from a given A (q x q) and b (q), for users who build them elsewhere.
@@ -144,22 +145,34 @@ pub struct StatisticsBuilder {
 impl StatisticsBuilder {
     /// A builder for critic dimension `dim` (q) with the given constants. The products run on
     /// the calling thread; see [`StatisticsBuilder::with_parallelism`].
-    pub fn new(dim: usize, params: LstdParams) -> Self {
+    ///
+    /// Errors: [`LstdError::ZeroDimension`] for q = 0, [`LstdError::TooLarge`] when the
+    /// q x (q + 1) accumulator or the blocks cannot be allocated.
+    pub fn new(dim: usize, params: LstdParams) -> Result<Self, LstdError> {
+        if dim == 0 {
+            return Err(LstdError::ZeroDimension);
+        }
         // About 256 KiB per block: the two blocks stay in the second-level cache.
-        let block_cols = (32_768 / dim.max(1)).clamp(256, 8_192);
-        Self {
+        let block_cols = (32_768 / dim).clamp(256, 8_192);
+        let rows_plus_one = dim.checked_add(1).ok_or(LstdError::TooLarge {
+            what: "matrix [A | b]",
+            dim,
+        })?;
+        // The q x (q + 1) accumulator first: when anything is too large, it is.
+        let a_aug = crate::alloc::zero_matrix(dim, rows_plus_one, "matrix [A | b]", dim)?;
+        Ok(Self {
             q: dim,
             params,
             block_cols,
             filled: 0,
-            z_block: vec![0.0; dim * block_cols],
-            d_block: vec![0.0; (dim + 1) * block_cols],
-            a_aug: Mat::zeros(dim, dim + 1),
-            scratch: TraceScratch::new(dim),
+            z_block: crate::alloc::zeros(dim, block_cols, "trace block", dim)?,
+            d_block: crate::alloc::zeros(rows_plus_one, block_cols, "difference block", dim)?,
+            a_aug,
+            scratch: TraceScratch::new(dim)?,
             trajectories: 0,
             samples: 0,
             par: Par::Seq,
-        }
+        })
     }
 
     /// Sets the parallelism of the block products (default: sequential, which is right when
@@ -172,13 +185,14 @@ impl StatisticsBuilder {
     /// Sets how many samples a block holds before it is multiplied (at least 1; the default
     /// keeps each block near 256 KiB). Larger blocks mean fewer, larger products; the
     /// statistics do not depend on it beyond rounding. Pending samples are multiplied first.
-    pub fn with_block_columns(mut self, columns: usize) -> Self {
+    /// [`LstdError::TooLarge`] when the blocks cannot be allocated.
+    pub fn with_block_columns(mut self, columns: usize) -> Result<Self, LstdError> {
         self.flush();
         let columns = columns.max(1);
+        self.z_block = crate::alloc::zeros(self.q, columns, "trace block", self.q)?;
+        self.d_block = crate::alloc::zeros(self.q + 1, columns, "difference block", self.q)?;
         self.block_cols = columns;
-        self.z_block = vec![0.0; self.q * columns];
-        self.d_block = vec![0.0; (self.q + 1) * columns];
-        self
+        Ok(self)
     }
 
     /// How many samples a block holds.
@@ -228,11 +242,13 @@ impl StatisticsBuilder {
     pub fn finish(&mut self) -> Statistics {
         self.flush();
         let q = self.q;
-        let mut stats = Statistics::zeros(q);
-        stats.a_mut().copy_from(self.a_aug.as_ref().subcols(0, q));
-        for (i, bi) in stats.b_mut().iter_mut().enumerate() {
-            *bi = self.a_aug[(i, q)];
-        }
+        let mut stats = Statistics {
+            a: self.a_aug.as_ref().subcols(0, q).to_owned(),
+            b: Vec::new(),
+            trajectories: 0,
+            samples: 0,
+        };
+        stats.b_mut().extend((0..q).map(|i| self.a_aug[(i, q)]));
         stats.trajectories = self.trajectories;
         stats.samples = self.samples;
         self.a_aug.fill(0.0);

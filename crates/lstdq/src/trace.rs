@@ -17,12 +17,13 @@ pub(crate) struct TraceScratch {
 }
 
 impl TraceScratch {
-    pub(crate) fn new(q: usize) -> Self {
-        Self {
-            z: vec![0.0; q],
-            d: vec![0.0; q],
-            phi: vec![0.0; q],
-        }
+    pub(crate) fn new(q: usize) -> Result<Self, LstdError> {
+        let vector = || crate::alloc::zeros(q, 1, "trace scratch", q);
+        Ok(Self {
+            z: vector()?,
+            d: vector()?,
+            phi: vector()?,
+        })
     }
 }
 
@@ -75,11 +76,21 @@ pub(crate) fn check_trace_bound<S: SampleSource>(
             0.0
         };
         total += bound * (phi_norm + next_rho * next_norm + 1.0) * (1.0 + source.reward(t).abs());
-        if !(c.is_finite() && bound.is_finite() && total.is_finite()) {
+        // A trace beyond sqrt(f64::MAX) makes the products overflow whatever the rewards:
+        // the ratios (or the features) are to blame. Below it, the rewards or features are.
+        let trace_too_large = bound > 1e154;
+        if !(c.is_finite() && bound.is_finite()) || (!total.is_finite() && trace_too_large) {
             return Err(LstdError::TraceOverflow {
                 trajectory,
                 step: t,
                 bound,
+            });
+        }
+        if !total.is_finite() {
+            return Err(LstdError::ProductOverflow {
+                trajectory,
+                step: t,
+                bound: total,
             });
         }
         phi_norm = next_norm;

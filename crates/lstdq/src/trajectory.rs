@@ -139,9 +139,10 @@ impl<'a> AdvantageTrajectory<'a> {
         self.rewards.is_empty()
     }
 
-    /// The critic dimension q = p + m.
+    /// The critic dimension q = p + m (`usize::MAX` when the sum overflows, which no critic
+    /// accepts).
     pub fn dim(&self) -> usize {
-        self.state_dim + self.advantage_dim
+        self.state_dim.saturating_add(self.advantage_dim)
     }
 }
 
@@ -258,7 +259,7 @@ impl<'a> QTrajectory<'a> {
         check_len(
             trajectory,
             "features",
-            (t_len + 1) * dim,
+            checked_size(t_len + 1, dim, "features")?,
             self.features.len(),
         )?;
         check_finite(trajectory, "feature", self.features, dim)?;
@@ -299,13 +300,13 @@ impl<'a> AdvantageTrajectory<'a> {
         check_len(
             trajectory,
             "state features",
-            (t_len + 1) * p,
+            checked_size(t_len + 1, p, "state features")?,
             self.state_features.len(),
         )?;
         check_len(
             trajectory,
             "advantage features",
-            t_len * m,
+            checked_size(t_len, m, "advantage features")?,
             self.advantage_features.len(),
         )?;
         check_finite(trajectory, "state feature", self.state_features, p)?;
@@ -318,6 +319,12 @@ impl<'a> AdvantageTrajectory<'a> {
         check_start_weights(trajectory, self.start_weights, t_len)?;
         Ok(ValidAdvantage(*self))
     }
+}
+
+/// rows x dim without wrapping around: a product beyond `usize` is [`LstdError::TooLarge`].
+fn checked_size(rows: usize, dim: usize, what: &'static str) -> Result<usize, LstdError> {
+    rows.checked_mul(dim)
+        .ok_or(LstdError::TooLarge { what, dim })
 }
 
 fn norm(x: &[f64]) -> f64 {

@@ -47,7 +47,7 @@ fn parameters_out_of_range() {
 
 #[test]
 fn bad_trajectories_name_trajectory_and_step() {
-    let mut b = StatisticsBuilder::new(2, params());
+    let mut b = StatisticsBuilder::new(2, params()).unwrap();
     let good_f = [1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
     let good_r = [0.0, 1.0];
     // One good trajectory first, so the index in the errors is 1.
@@ -183,7 +183,7 @@ fn bad_trajectories_name_trajectory_and_step() {
 
 #[test]
 fn bad_advantage_trajectories() {
-    let mut b = StatisticsBuilder::new(3, params());
+    let mut b = StatisticsBuilder::new(3, params()).unwrap();
     let psi = [1.0, 1.0, 1.0];
     let adv = [0.5, -0.5, 0.1, 0.2];
     let r = [0.0, -1.0];
@@ -267,7 +267,7 @@ fn overflowing_importance_weights_are_refused() {
     let f = vec![1.0; t + 1];
     let r = vec![1.0; t];
     let rho = vec![1e3; t + 1];
-    let mut b = StatisticsBuilder::new(1, LstdParams::new(1.0, 1.0, 0.0).unwrap());
+    let mut b = StatisticsBuilder::new(1, LstdParams::new(1.0, 1.0, 0.0).unwrap()).unwrap();
     let err = b
         .add(&QTrajectory::new(1, &f, &r, EpisodeEnd::Truncated).with_rho(&rho))
         .unwrap_err();
@@ -283,7 +283,7 @@ fn singular_and_ill_conditioned_systems() {
     // All-zero features give A = 0: singular without a regulariser.
     let f = [0.0; 6];
     let r = [1.0, 1.0];
-    let mut b = StatisticsBuilder::new(2, LstdParams::new(0.9, 0.5, 0.0).unwrap());
+    let mut b = StatisticsBuilder::new(2, LstdParams::new(0.9, 0.5, 0.0).unwrap()).unwrap();
     b.add(&QTrajectory::new(2, &f, &r, EpisodeEnd::Truncated))
         .unwrap();
     let stats = b.finish();
@@ -320,9 +320,9 @@ fn non_finite_statistics_and_bad_merges() {
         stats.solve(0.0).unwrap_err(),
         LstdError::NonFiniteStatistics
     );
-    let mut two = Statistics::zeros(2);
+    let mut two = Statistics::zeros(2).unwrap();
     assert!(matches!(
-        two.merge(&Statistics::zeros(3)),
+        two.merge(&Statistics::zeros(3).unwrap()),
         Err(LstdError::MergeMismatch {
             expected: 2,
             found: 3
@@ -358,14 +358,13 @@ fn bad_recursive_updates() {
 
 #[test]
 fn zero_dimension_builder() {
-    let mut b = StatisticsBuilder::new(0, params());
+    // Refused at construction, before any trajectory can be added.
     assert_eq!(
-        b.add(&QTrajectory::new(0, &[], &[1.0], EpisodeEnd::Truncated))
-            .unwrap_err(),
+        StatisticsBuilder::new(0, params()).unwrap_err(),
         LstdError::ZeroDimension
     );
     assert_eq!(
-        Statistics::zeros(0).solve(1.0).unwrap_err(),
+        Statistics::zeros(0).unwrap().solve(1.0).unwrap_err(),
         LstdError::ZeroDimension
     );
 }

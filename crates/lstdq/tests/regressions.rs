@@ -23,7 +23,7 @@ fn tabular_two_state_cycle_matches_bellman_solution() {
         }
     }
     let params = LstdParams::new(gamma, 0.0, 0.0).unwrap();
-    let mut builder = StatisticsBuilder::new(2, params);
+    let mut builder = StatisticsBuilder::new(2, params).unwrap();
     builder
         .add(&QTrajectory::new(
             2,
@@ -49,7 +49,7 @@ fn trace_runs_forward_in_time() {
     let features = [1.0, 2.0, 3.0];
     let rewards = [1.0, 2.0];
     let rho = [1.0, 0.5, 2.0];
-    let mut builder = StatisticsBuilder::new(1, params);
+    let mut builder = StatisticsBuilder::new(1, params).unwrap();
     builder
         .add(&QTrajectory::new(1, &features, &rewards, EpisodeEnd::Truncated).with_rho(&rho))
         .unwrap();
@@ -70,7 +70,7 @@ fn terminal_state_does_not_bootstrap() {
     let features = [1.0, 2.0, 3.0];
     let rewards = [1.0, 2.0];
     let rho = [1.0, 0.5];
-    let mut builder = StatisticsBuilder::new(1, params);
+    let mut builder = StatisticsBuilder::new(1, params).unwrap();
     builder
         .add(&QTrajectory::new(1, &features, &rewards, EpisodeEnd::Terminal).with_rho(&rho))
         .unwrap();
@@ -102,7 +102,7 @@ fn sherman_morrison_is_the_general_rank_one_form() {
 fn regulariser_is_not_added_in_place() {
     let params = LstdParams::new(0.9, 0.5, 0.5).unwrap();
     let d = random_q(11, 3, 200);
-    let mut builder = StatisticsBuilder::new(3, params);
+    let mut builder = StatisticsBuilder::new(3, params).unwrap();
     builder
         .add(&QTrajectory::new(3, &d.features, &d.rewards, EpisodeEnd::Truncated).with_rho(&d.rho))
         .unwrap();
@@ -122,7 +122,7 @@ fn recursive_inverse_keeps_learning_after_a_terminal_transition() {
     let first = random_q(21, 2, 30);
     let second = random_q(22, 2, 30);
     let mut recursive = RecursiveLstdq::new(2, params).unwrap();
-    let mut builder = StatisticsBuilder::new(2, params);
+    let mut builder = StatisticsBuilder::new(2, params).unwrap();
     let t1 = QTrajectory::new(2, &first.features, &first.rewards, EpisodeEnd::Terminal);
     let t2 = QTrajectory::new(2, &second.features, &second.rewards, EpisodeEnd::Truncated);
     for t in [&t1, &t2] {
@@ -130,8 +130,8 @@ fn recursive_inverse_keeps_learning_after_a_terminal_transition() {
         builder.add(t).unwrap();
     }
     let w_all = builder.finish().solve(1e-3).unwrap().w;
-    assert!(rel_diff(&recursive.weights(), &w_all) < 1e-8);
-    let mut only_first = StatisticsBuilder::new(2, params);
+    assert!(rel_diff(&recursive.weights().unwrap(), &w_all) < 1e-8);
+    let mut only_first = StatisticsBuilder::new(2, params).unwrap();
     only_first.add(&t1).unwrap();
     let w_first = only_first.finish().solve(1e-3).unwrap().w;
     assert!(
@@ -147,7 +147,7 @@ fn finish_resets_the_builder() {
     let params = LstdParams::new(0.9, 0.5, 0.0).unwrap();
     let d = random_q(31, 4, 5000);
     let traj = QTrajectory::new(4, &d.features, &d.rewards, EpisodeEnd::Truncated);
-    let mut builder = StatisticsBuilder::new(4, params);
+    let mut builder = StatisticsBuilder::new(4, params).unwrap();
     builder.add(&traj).unwrap();
     let one = builder.finish();
     builder.add(&traj).unwrap();

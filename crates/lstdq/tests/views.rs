@@ -44,7 +44,7 @@ proptest! {
         if weighted {
             traj = traj.with_rho(&data.rho).with_start_weights(&data.g);
         }
-        let mut builder = StatisticsBuilder::new(q, params);
+        let mut builder = StatisticsBuilder::new(q, params).unwrap();
         builder.add(&traj).unwrap();
         let backward = builder.finish();
         let reference = forward::q_statistics(&params, &traj).unwrap();
@@ -64,7 +64,7 @@ proptest! {
         let traj = AdvantageTrajectory::new(p, &data.psi, m, &data.adv, &data.rewards, end_of(terminal))
             .with_rho(&data.rho)
             .with_start_weights(&data.g);
-        let mut builder = StatisticsBuilder::new(p + m, params);
+        let mut builder = StatisticsBuilder::new(p + m, params).unwrap();
         builder.add_advantage(&traj).unwrap();
         let backward = builder.finish();
         let reference = forward::advantage_statistics(&params, &traj).unwrap();
@@ -78,18 +78,18 @@ proptest! {
     fn statistics_add_across_trajectories(seed in any::<u64>(), q in 1usize..5, k in 1usize..12) {
         let params = LstdParams::new(0.95, 0.7, 0.0).unwrap();
         let data: Vec<_> = (0..k).map(|i| random_q(seed.wrapping_add(i as u64), q, 50 + 37 * i)).collect();
-        let mut together = StatisticsBuilder::new(q, params);
-        let mut sum = lstdq::Statistics::zeros(q);
+        let mut together = StatisticsBuilder::new(q, params).unwrap();
+        let mut sum = lstdq::Statistics::zeros(q).unwrap();
         for d in &data {
             let traj = QTrajectory::new(q, &d.features, &d.rewards, EpisodeEnd::Truncated).with_rho(&d.rho);
             together.add(&traj).unwrap();
-            let mut single = StatisticsBuilder::new(q, params);
+            let mut single = StatisticsBuilder::new(q, params).unwrap();
             single.add(&traj).unwrap();
             sum.merge(&single.finish()).unwrap();
         }
         let together = together.finish();
         // The block size changes only the summation order.
-        let mut tiny_blocks = StatisticsBuilder::new(q, params).with_block_columns(7);
+        let mut tiny_blocks = StatisticsBuilder::new(q, params).unwrap().with_block_columns(7).unwrap();
         for d in &data {
             let traj = QTrajectory::new(q, &d.features, &d.rewards, EpisodeEnd::Truncated).with_rho(&d.rho);
             tiny_blocks.add(&traj).unwrap();
@@ -110,7 +110,7 @@ fn sherman_morrison_equals_direct_solve() {
     for (q, seed) in [(3usize, 1u64), (8, 2), (16, 3)] {
         let params = LstdParams::new(0.9, 0.6, 1.0).unwrap();
         let mut recursive = RecursiveLstdq::new(q, params).unwrap();
-        let mut builder = StatisticsBuilder::new(q, params);
+        let mut builder = StatisticsBuilder::new(q, params).unwrap();
         for k in 0..20 {
             let d = random_q(seed * 100 + k, q, 250);
             let end = if k % 3 == 0 {
@@ -126,7 +126,7 @@ fn sherman_morrison_equals_direct_solve() {
         }
         assert_eq!(recursive.inverse().updates(), 5000);
         let direct = builder.finish().solve(params.delta()).unwrap();
-        let w = recursive.weights();
+        let w = recursive.weights().unwrap();
         let err = rel_diff(&w, &direct.w);
         assert!(err < 1e-8, "q = {q}: relative difference {err:e}");
     }
@@ -144,7 +144,7 @@ fn sherman_morrison_drift_after_150000_updates() {
     let (p, m, t) = (4usize, 4usize, 3000usize);
     let params = LstdParams::new(0.999, 0.999, 1e-3).unwrap();
     let mut recursive = RecursiveLstdq::new(p + m, params).unwrap();
-    let mut builder = StatisticsBuilder::new(p + m, params);
+    let mut builder = StatisticsBuilder::new(p + m, params).unwrap();
     let mut r = common::rng(7_000);
     for _ in 0..50 {
         let psi: Vec<f64> = (0..(t + 1) * p).map(|_| r.random_range(0.0..1.0)).collect();
@@ -160,7 +160,7 @@ fn sherman_morrison_drift_after_150000_updates() {
     }
     assert_eq!(recursive.inverse().updates(), 150_000);
     let direct = builder.finish().solve(params.delta()).unwrap();
-    let drift = rel_diff(&recursive.weights(), &direct.w);
+    let drift = rel_diff(&recursive.weights().unwrap(), &direct.w);
     println!(
         "Sherman-Morrison drift after 150000 updates (q = 8): {drift:e} (condition {:e})",
         direct.condition

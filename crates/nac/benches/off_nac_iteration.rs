@@ -20,7 +20,7 @@ const K: usize = 50;
 const T: usize = 3000;
 
 fn learner(features: usize) -> OffNac<LinearSoftmax> {
-    let policy = LinearSoftmax::new(2, features);
+    let policy = LinearSoftmax::new(2, features).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let theta: Vec<f64> = (0..features).map(|_| rng.random_range(-0.5..0.5)).collect();
     let config = OffNacConfig {

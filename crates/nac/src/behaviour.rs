@@ -4,7 +4,7 @@
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-use crate::ConfigError;
+use crate::{ConfigError, NacError};
 
 /// The exploration level sigma of eq. 21 as a function of the episode index n
 /// (Algorithm 2, lines 3 and 33, "reduce sigma"). Implement it for your own meta-control.
@@ -70,15 +70,44 @@ impl SigmaSchedule for Exploration {
 
 /// Draws the behaviour parameters Xi ~ N(theta, sigma^2 I) of eq. 21 into `xi`.
 /// With sigma = 0 no random number is drawn and Xi = theta exactly.
-pub fn draw_behaviour<R: Rng + ?Sized>(theta: &[f64], sigma: f64, rng: &mut R, xi: &mut [f64]) {
+///
+/// [`NacError::InvalidBehaviourDraw`] when `xi` and `theta` differ in length, sigma is
+/// negative or not finite, or theta holds a non-finite number; `xi` is then unchanged.
+pub fn draw_behaviour<R: Rng + ?Sized>(
+    theta: &[f64],
+    sigma: f64,
+    rng: &mut R,
+    xi: &mut [f64],
+) -> Result<(), NacError> {
+    let refuse = |reason: String| Err(NacError::InvalidBehaviourDraw { reason });
+    if xi.len() != theta.len() {
+        return refuse(format!(
+            "theta has {} entries but Xi has {}",
+            theta.len(),
+            xi.len()
+        ));
+    }
+    if !(sigma.is_finite() && sigma >= 0.0) {
+        return refuse(format!("sigma = {sigma} must be finite and >= 0"));
+    }
+    if let Some(i) = theta.iter().position(|t| !t.is_finite()) {
+        return refuse(format!("theta[{i}] = {} is not finite", theta[i]));
+    }
     if sigma == 0.0 {
         xi.copy_from_slice(theta);
-        return;
+        return Ok(());
     }
     for (x, &t) in xi.iter_mut().zip(theta) {
         let noise: f64 = rng.sample(StandardNormal);
         *x = t + sigma * noise;
     }
+    if let Some(i) = xi.iter().position(|x| !x.is_finite()) {
+        return refuse(format!(
+            "Xi[{i}] = {} overflowed (theta and sigma too large)",
+            xi[i]
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -106,7 +135,7 @@ mod tests {
         let n = 20_000;
         let (mut sum, mut sq) = ([0.0; 2], [0.0; 2]);
         for _ in 0..n {
-            draw_behaviour(&theta, 1.5, &mut rng, &mut xi);
+            draw_behaviour(&theta, 1.5, &mut rng, &mut xi).unwrap();
             for j in 0..2 {
                 sum[j] += xi[j];
                 sq[j] += (xi[j] - theta[j]).powi(2);
@@ -116,7 +145,7 @@ mod tests {
             assert!((sum[j] / n as f64 - theta[j]).abs() < 0.04);
             assert!(((sq[j] / n as f64).sqrt() - 1.5).abs() < 0.04);
         }
-        draw_behaviour(&theta, 0.0, &mut rng, &mut xi);
+        draw_behaviour(&theta, 0.0, &mut rng, &mut xi).unwrap();
         assert_eq!(xi, theta);
     }
 }

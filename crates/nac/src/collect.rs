@@ -47,6 +47,7 @@ where
         Some(observation) => observation,
         None => env.start(rng).map_err(|err| env_error(0, err))?,
     };
+    check_observation(policy, &observation, episode, 0)?;
     trajectory.value_features.resize(p, 0.0);
     policy.value_features(&observation, &mut trajectory.value_features[..p]);
     check_finite(
@@ -86,6 +87,7 @@ where
             trajectory.end = EpisodeEnd::Terminal;
             break;
         }
+        check_observation(policy, &step.observation, episode, t + 1)?;
         policy.value_features(&step.observation, &mut trajectory.value_features[next..]);
         check_finite(
             episode,
@@ -98,4 +100,20 @@ where
     let len = trajectory.rewards.len();
     trajectory.start_weights.resize(len, 0.0);
     Ok(())
+}
+
+/// The policy's own check of an observation, before it is encoded or sliced.
+fn check_observation<P: Policy>(
+    policy: &P,
+    observation: &P::Observation,
+    episode: usize,
+    step: usize,
+) -> Result<(), NacError> {
+    policy
+        .check_observation(observation)
+        .map_err(|reason| NacError::InvalidObservation {
+            episode,
+            step,
+            reason,
+        })
 }

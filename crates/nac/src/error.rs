@@ -210,6 +210,77 @@ pub enum NacError {
         #[source]
         source: LstdError,
     },
+    /// A policy was constructed with a shape it cannot have.
+    #[error("invalid policy shape: {what} = {value}: {reason}")]
+    InvalidPolicyShape {
+        /// Which dimension.
+        what: &'static str,
+        /// The value passed.
+        value: usize,
+        /// Why it is refused.
+        reason: &'static str,
+    },
+    /// The critic's buffers for this policy cannot be allocated (the value features plus the
+    /// parameters make a dimension q too large for memory).
+    #[error("the critic of dimension {dim} (value features + parameters) cannot be set up")]
+    CriticSetup {
+        /// The critic dimension q.
+        dim: usize,
+        /// What lstdq reported.
+        #[source]
+        source: LstdError,
+    },
+    /// A trajectory handed to the learner was recorded for a policy of another shape.
+    #[error(
+        "the trajectory does not fit this policy: its {what} is {found}, the policy's is {expected}"
+    )]
+    ForeignTrajectory {
+        /// Which dimension differs.
+        what: &'static str,
+        /// The policy's value.
+        expected: usize,
+        /// The trajectory's value.
+        found: usize,
+    },
+    /// An observation that the policy cannot encode (for example, too short).
+    #[error("episode {episode}, step {step}: {reason}")]
+    InvalidObservation {
+        /// Episode index.
+        episode: usize,
+        /// Time step t.
+        step: usize,
+        /// What is wrong with it, from [`Policy::check_observation`](crate::Policy::check_observation).
+        reason: String,
+    },
+    /// Behaviour parameters cannot be drawn: theta and Xi differ in length, or theta or sigma
+    /// is not finite (eq. 21).
+    #[error("cannot draw behaviour parameters Xi ~ N(theta, sigma^2 I): {reason}")]
+    InvalidBehaviourDraw {
+        /// What is wrong.
+        reason: String,
+    },
+    /// A policy method was called with inputs of the wrong shape (see
+    /// [`Policy::checked_log_probability`](crate::Policy::checked_log_probability)).
+    #[error("the policy was called with {what} = {found}, but {expected} was expected")]
+    PolicyCall {
+        /// Which input.
+        what: &'static str,
+        /// What the policy needs.
+        expected: usize,
+        /// What was passed.
+        found: usize,
+    },
+    /// A policy method returned a value that is not a log-probability (NaN or positive),
+    /// because theta x encoding overflowed `f64`.
+    #[error(
+        "the policy's log-probability of action {action} is {value}: theta or the encoding is too large for f64"
+    )]
+    PolicyValue {
+        /// The action.
+        action: usize,
+        /// The value computed.
+        value: f64,
+    },
     /// The update produced a non-finite theta.
     #[error("episode {episode}, iteration {iteration}: the update made theta non-finite")]
     NonFiniteUpdate {

@@ -42,16 +42,16 @@ impl Workspace {
         }
     }
 
-    fn builder(&mut self, q: usize) -> &mut StatisticsBuilder {
+    fn builder(&mut self, q: usize) -> Result<&mut StatisticsBuilder, lstdq::LstdError> {
         let index = match self.builders.iter().position(|b| b.dim() == q) {
             Some(index) => index,
             None => {
                 self.builders
-                    .push(StatisticsBuilder::new(q, self.params).with_parallelism(self.par));
+                    .push(StatisticsBuilder::new(q, self.params)?.with_parallelism(self.par));
                 self.builders.len() - 1
             }
         };
-        &mut self.builders[index]
+        Ok(&mut self.builders[index])
     }
 
     /// Lines 14-30 of Algorithm 2 for the coordinates `block` of theta.
@@ -74,7 +74,7 @@ impl Workspace {
             source,
         };
         // Take the builder out so that the buffers can be borrowed alongside it.
-        self.builder(q);
+        self.builder(q).map_err(critic_error)?;
         let index = self.builders.iter().position(|b| b.dim() == q).unwrap_or(0);
         let mut builder = self.builders.swap_remove(index);
         // Discard anything a previous failed iteration left behind.

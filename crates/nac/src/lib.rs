@@ -51,7 +51,7 @@
 //! }
 //! .validate()?;
 //! // theta is the logit of arm 0 against arm 1; start by preferring the bad arm.
-//! let mut learner = OffNac::new(LinearSoftmax::new(2, 1), vec![2.0], config)?;
+//! let mut learner = OffNac::new(LinearSoftmax::new(2, 1)?, vec![2.0], config)?;
 //! let mut rng = rand::rngs::StdRng::seed_from_u64(1);
 //! for _ in 0..20 {
 //!     let record = learner.run_episode(&mut Bandit, &mut rng)?;

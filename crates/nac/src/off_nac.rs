@@ -94,6 +94,7 @@ impl<P: Policy> OffNac<P> {
     /// Stores a trajectory collected elsewhere (see [`Trajectory::from_recorded`]) as D^1;
     /// its start weights are set by the learner's rule.
     pub fn push_trajectory(&mut self, mut trajectory: Trajectory) -> Result<(), NacError> {
+        trajectory.check_fits(&self.policy)?;
         self.set_start_weights(&mut trajectory)?;
         self.store.push(trajectory);
         Ok(())
@@ -186,7 +187,7 @@ impl<P: Policy> Learner for OffNac<P> {
         if !(sigma.is_finite() && sigma >= 0.0) {
             return Err(NacError::InvalidSigma { episode: l, sigma });
         }
-        draw_behaviour(&self.theta, sigma, rng, &mut self.xi);
+        draw_behaviour(&self.theta, sigma, rng, &mut self.xi)?;
         // Lines 4-8: generate the trajectory, reusing the buffers of the one dismissed last.
         let mut trajectory = self.store.take_spare().unwrap_or_else(|| {
             Trajectory::empty(

@@ -40,7 +40,8 @@ impl<P: Policy> OnNac<P> {
         check_theta(&policy, &theta0)?;
         let q = policy.value_dim() + policy.parameter_dim();
         Ok(Self {
-            builder: StatisticsBuilder::new(q, config.lstd_params()),
+            builder: StatisticsBuilder::new(q, config.lstd_params())
+                .map_err(|source| NacError::CriticSetup { dim: q, source })?,
             store: TrajectoryStore::new(1),
             statistics: None,
             features: Vec::new(),

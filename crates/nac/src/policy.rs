@@ -5,6 +5,8 @@ use std::ops::Range;
 
 use rand::Rng;
 
+use crate::NacError;
+
 /// A parametric family of stochastic policies pi_theta(a | s) over the actions
 /// `0..action_count()`, together with the state features psi(s) of the critic's value part.
 ///
@@ -35,6 +37,16 @@ pub trait Policy {
     /// The number p of state features psi(s) in the critic's value part.
     fn value_dim(&self) -> usize;
 
+    /// Checks that `observation` can be encoded (for example, that it is long enough); the
+    /// learners call it on every observation before [`Policy::encode`] and
+    /// [`Policy::value_features`], and turn an `Err(reason)` into
+    /// [`NacError::InvalidObservation`](crate::NacError::InvalidObservation). The default
+    /// accepts everything, which is right when the observation type fixes its own shape.
+    fn check_observation(&self, observation: &Self::Observation) -> Result<(), String> {
+        let _ = observation;
+        Ok(())
+    }
+
     /// Writes the theta-independent encoding of `observation` into `encoding`
     /// (length [`Policy::encoding_dim`]).
     fn encode(&self, observation: &Self::Observation, encoding: &mut [f64]);
@@ -59,6 +71,59 @@ pub trait Policy {
         block: Range<usize>,
         features: &mut [f64],
     ) -> f64;
+
+    /// [`Policy::log_probability`] for inputs that come from outside a learner: theta must
+    /// have [`Policy::parameter_dim`] finite entries, the encoding [`Policy::encoding_dim`]
+    /// finite entries and the action must be below [`Policy::action_count`]; otherwise
+    /// [`NacError::PolicyCall`], [`NacError::NonFiniteTheta`] or
+    /// [`NacError::NonFiniteFeature`]. A result that is NaN or positive (theta x encoding
+    /// overflowed) is [`NacError::PolicyValue`]; -inf (probability zero) is returned as it is.
+    /// The unchecked method is what the learners call, after checking theta once.
+    fn checked_log_probability(
+        &self,
+        theta: &[f64],
+        encoding: &[f64],
+        action: usize,
+    ) -> Result<f64, NacError> {
+        check_call(self, theta, encoding, action)?;
+        check_value(action, self.log_probability(theta, encoding, action))
+    }
+
+    /// [`Policy::compatible_features`] with the checks of [`Policy::checked_log_probability`],
+    /// and `block` inside the parameters with `features` of its length.
+    fn checked_compatible_features(
+        &self,
+        theta: &[f64],
+        encoding: &[f64],
+        action: usize,
+        block: Range<usize>,
+        features: &mut [f64],
+    ) -> Result<f64, NacError> {
+        check_call(self, theta, encoding, action)?;
+        let n = self.parameter_dim();
+        if block.start >= block.end || block.end > n {
+            return Err(NacError::InvalidBlock {
+                start: block.start,
+                end: block.end,
+                parameter_dim: n,
+            });
+        }
+        if features.len() != block.len() {
+            return Err(NacError::PolicyCall {
+                what: "the length of the feature buffer",
+                expected: block.len(),
+                found: features.len(),
+            });
+        }
+        let log_probability = self.compatible_features(theta, encoding, action, block, features);
+        if features.iter().any(|f| !f.is_finite()) {
+            return Err(NacError::PolicyValue {
+                action,
+                value: f64::NAN,
+            });
+        }
+        check_value(action, log_probability)
+    }
 
     /// Draws an action a ~ pi_theta(. | s) (Algorithm 2, line 6). The default inverts the
     /// cumulative distribution of [`Policy::log_probability`] with one uniform draw.
@@ -117,6 +182,63 @@ pub trait Policy {
             );
         }
     }
+}
+
+/// A log-probability must be a number <= 0; -inf (probability zero) is allowed, as
+/// [`Policy::log_probability`] documents.
+fn check_value(action: usize, value: f64) -> Result<f64, NacError> {
+    if value.is_nan() || value > 0.0 {
+        Err(NacError::PolicyValue { action, value })
+    } else {
+        Ok(value)
+    }
+}
+
+/// The checks of [`Policy::checked_log_probability`].
+fn check_call<P: Policy + ?Sized>(
+    policy: &P,
+    theta: &[f64],
+    encoding: &[f64],
+    action: usize,
+) -> Result<(), NacError> {
+    let expect = |what, expected: usize, found: usize| {
+        if expected == found {
+            Ok(())
+        } else {
+            Err(NacError::PolicyCall {
+                what,
+                expected,
+                found,
+            })
+        }
+    };
+    expect("the length of theta", policy.parameter_dim(), theta.len())?;
+    expect(
+        "the length of the encoding",
+        policy.encoding_dim(),
+        encoding.len(),
+    )?;
+    if action >= policy.action_count() {
+        return Err(NacError::PolicyCall {
+            what: "an action (the bound is the action count)",
+            expected: policy.action_count(),
+            found: action,
+        });
+    }
+    if let Some(index) = theta.iter().position(|t| !t.is_finite()) {
+        return Err(NacError::NonFiniteTheta {
+            index,
+            value: theta[index],
+        });
+    }
+    if encoding.iter().any(|v| !v.is_finite()) {
+        return Err(NacError::NonFiniteFeature {
+            episode: 0,
+            step: 0,
+            what: "encoding handed to the policy",
+        });
+    }
+    Ok(())
 }
 
 /// ln(1 + e^x) without overflow or loss of precision for large |x|.

@@ -2,7 +2,7 @@
 
 use std::ops::Range;
 
-use crate::Policy;
+use crate::{NacError, Policy};
 
 /// pi_theta(a | x) = exp(theta_a' x) / sum_b exp(theta_b' x) over `actions` actions and
 /// observations x in R^`features`, with the last action as reference (theta_{A-1} = 0), so
@@ -19,13 +19,32 @@ pub struct LinearSoftmax {
 }
 
 impl LinearSoftmax {
-    /// A softmax over `actions` >= 2 actions of `features` >= 1 features; smaller values are
-    /// raised to these minimums.
-    pub fn new(actions: usize, features: usize) -> Self {
-        Self {
-            actions: actions.max(2),
-            features: features.max(1),
+    /// A softmax over `actions` >= 2 actions of `features` >= 1 features;
+    /// [`NacError::InvalidPolicyShape`] otherwise, or when theta's length (A - 1) x features
+    /// overflows.
+    pub fn new(actions: usize, features: usize) -> Result<Self, NacError> {
+        if actions < 2 {
+            return Err(NacError::InvalidPolicyShape {
+                what: "actions",
+                value: actions,
+                reason: "a softmax needs at least 2 actions",
+            });
         }
+        if features < 1 {
+            return Err(NacError::InvalidPolicyShape {
+                what: "features",
+                value: features,
+                reason: "a softmax needs at least 1 feature",
+            });
+        }
+        if (actions - 1).checked_mul(features).is_none() {
+            return Err(NacError::InvalidPolicyShape {
+                what: "features",
+                value: features,
+                reason: "(actions - 1) x features overflows",
+            });
+        }
+        Ok(Self { actions, features })
     }
 
     fn logit(&self, theta: &[f64], x: &[f64], action: usize) -> f64 {
@@ -65,6 +84,17 @@ impl Policy for LinearSoftmax {
 
     fn value_dim(&self) -> usize {
         self.features
+    }
+
+    fn check_observation(&self, observation: &Vec<f64>) -> Result<(), String> {
+        if observation.len() < self.features {
+            return Err(format!(
+                "the observation has {} numbers, but the softmax policy reads {} features",
+                observation.len(),
+                self.features
+            ));
+        }
+        Ok(())
     }
 
     fn encode(&self, observation: &Vec<f64>, encoding: &mut [f64]) {
@@ -110,7 +140,7 @@ mod tests {
 
     #[test]
     fn compatible_features_are_finite_differences_of_log_pi() {
-        let policy = LinearSoftmax::new(3, 2);
+        let policy = LinearSoftmax::new(3, 2).unwrap();
         let theta = [0.7, -1.2, 0.4, 2.0];
         let x = [1.0, -0.6];
         for action in 0..3 {

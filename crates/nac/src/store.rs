@@ -79,6 +79,47 @@ impl Trajectory {
         }
     }
 
+    /// Checks that this trajectory was recorded for a policy of the shape of `policy`:
+    /// encoding, value and parameter dimensions, and actions inside the action set.
+    pub(crate) fn check_fits<P: Policy>(&self, policy: &P) -> Result<(), NacError> {
+        let differ = |what, expected: usize, found: usize| {
+            if expected == found {
+                Ok(())
+            } else {
+                Err(NacError::ForeignTrajectory {
+                    what,
+                    expected,
+                    found,
+                })
+            }
+        };
+        differ(
+            "encoding dimension",
+            policy.encoding_dim(),
+            self.encoding_dim,
+        )?;
+        differ(
+            "value-feature dimension",
+            policy.value_dim(),
+            self.value_dim,
+        )?;
+        differ(
+            "parameter dimension",
+            policy.parameter_dim(),
+            self.behaviour_theta.len(),
+        )?;
+        if let Some(&action) = self.actions.iter().max()
+            && action >= policy.action_count()
+        {
+            return Err(NacError::ForeignTrajectory {
+                what: "largest action + 1",
+                expected: policy.action_count(),
+                found: action + 1,
+            });
+        }
+        Ok(())
+    }
+
     /// Empties the trajectory but keeps its buffers.
     pub(crate) fn clear(&mut self) {
         self.encodings.clear();
@@ -299,7 +340,8 @@ impl TrajectoryStore {
     pub fn new(capacity: usize) -> Self {
         Self {
             capacity: capacity.max(1),
-            trajectories: VecDeque::with_capacity(capacity.max(1)),
+            // K may be huge ("keep everything"): reserve room for the usual few only.
+            trajectories: VecDeque::with_capacity(capacity.clamp(1, 64)),
             spare: None,
         }
     }

@@ -155,7 +155,7 @@ fn invalid_on_nac_configurations() {
 
 fn learner(config: OffNacConfig) -> OffNac<LinearSoftmax> {
     OffNac::new(
-        LinearSoftmax::new(2, 7),
+        LinearSoftmax::new(2, 7).unwrap(),
         vec![0.0; 7],
         config.validate().unwrap(),
     )
@@ -260,7 +260,7 @@ fn invalid_inputs_while_learning() {
         ..OffNacConfig::default()
     };
     let valid = config.clone().validate().unwrap();
-    let policy = LinearSoftmax::new(2, 7);
+    let policy = LinearSoftmax::new(2, 7).unwrap();
     assert!(matches!(
         OffNac::new(policy, vec![0.0; 6], valid.clone()),
         Err(NacError::ParameterLength {
@@ -449,7 +449,7 @@ fn invalid_values_from_pluggable_rules() {
 
 #[test]
 fn invalid_recorded_trajectories() {
-    let policy = LinearSoftmax::new(2, 2);
+    let policy = LinearSoftmax::new(2, 2).unwrap();
     let encodings = [1.0, 0.0, 0.0, 1.0];
     let values = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0];
     let good = RecordedTrajectory {

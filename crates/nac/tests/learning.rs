@@ -38,7 +38,7 @@ fn config(capacity: usize) -> OffNacConfig {
 
 fn returns(capacity: usize, seed: u64) -> Vec<f64> {
     let mut env = Chain::new(LENGTH, 0.1);
-    let policy = LinearSoftmax::new(2, LENGTH - 1);
+    let policy = LinearSoftmax::new(2, LENGTH - 1).unwrap();
     let mut learner = OffNac::new(
         policy,
         vec![THETA0; LENGTH - 1],
@@ -97,7 +97,7 @@ fn on_nac_without_forgetting_is_off_nac_with_one_trajectory() {
     // With beta = 0, K = 1, M = 1 and sigma = 0 the two algorithms estimate from exactly the
     // same data (rho = 1 for the single, current-policy trajectory), so with the same seed
     // they must follow the same theta sequence.
-    let policy = LinearSoftmax::new(2, LENGTH - 1);
+    let policy = LinearSoftmax::new(2, LENGTH - 1).unwrap();
     let mut off = OffNac::new(
         policy,
         vec![THETA0; LENGTH - 1],

@@ -27,7 +27,7 @@ fn setup() -> (FiniteMdp, LinearSoftmax, Vec<f64>) {
     // Four states, three actions, features [1, x1, x2]: the policy has 2 x 3 = 6 parameters and
     // is not tabular, the value basis (the same three features) is not exact either.
     let mdp = FiniteMdp::random(2024, 4, 3, 2);
-    let policy = LinearSoftmax::new(3, 3);
+    let policy = LinearSoftmax::new(3, 3).unwrap();
     let theta = vec![0.3, -0.5, 0.8, -0.2, 0.6, 0.1];
     (mdp, policy, theta)
 }
