@@ -29,6 +29,15 @@ pub enum TaskError {
         episode_step: usize,
     },
     /// A snapshot from another task was handed to `restore`.
-    #[error("snapshot belongs to a differently configured task")]
-    ForeignSnapshot,
+    #[error("the snapshot belongs to a differently configured task: {difference}")]
+    ForeignSnapshot {
+        /// The first setting that differs.
+        difference: String,
+    },
+    /// The policy parameters handed to [`crate::learning::evaluate`] do not fit the policy.
+    #[error("policy parameters: {reason}")]
+    InvalidTheta {
+        /// What is wrong (length or a non-finite entry).
+        reason: String,
+    },
 }

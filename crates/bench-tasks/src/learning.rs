@@ -113,6 +113,20 @@ where
     P: Policy<Observation = CpgObservation>,
     R: Rng,
 {
+    if theta.len() != policy.parameter_dim() {
+        return Err(TaskError::InvalidTheta {
+            reason: format!(
+                "theta has {} entries, but the policy has {} parameters",
+                theta.len(),
+                policy.parameter_dim()
+            ),
+        });
+    }
+    if let Some(i) = theta.iter().position(|t| !t.is_finite()) {
+        return Err(TaskError::InvalidTheta {
+            reason: format!("theta[{i}] = {} is not finite", theta[i]),
+        });
+    }
     let mut task = CrankTask::new(config.clone(), task_seed)?;
     let mut encoding = vec![0.0; policy.encoding_dim()];
     let mut steps = 0;

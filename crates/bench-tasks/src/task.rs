@@ -350,12 +350,14 @@ impl CrankTask {
 
     /// Returns to a saved state; the future from there is bit-identical.
     pub fn restore(&mut self, snapshot: &TaskSnapshot) -> Result<(), TaskError> {
-        if snapshot.config != self.config {
-            return Err(TaskError::ForeignSnapshot);
+        if let Some(difference) = config_difference(&snapshot.config, &self.config) {
+            return Err(TaskError::ForeignSnapshot { difference });
         }
         self.snake
             .restore(&snapshot.snake)
-            .map_err(|_| TaskError::ForeignSnapshot)?;
+            .map_err(|e| TaskError::ForeignSnapshot {
+                difference: e.to_string(),
+            })?;
         self.state = snapshot.state.clone();
         Ok(())
     }
@@ -386,4 +388,44 @@ impl CrankTask {
         let gain = h[n] - h[n - window];
         gain < self.config.stuck_min_progress
     }
+}
+/// The first setting in which the snapshot's task (`theirs`) differs from this one, in words.
+fn config_difference(theirs: &CrankConfig, ours: &CrankConfig) -> Option<String> {
+    let differs = |name: &str, a: String, b: String| {
+        (a != b).then(|| format!("its {name} is {a}, this task's is {b}"))
+    };
+    differs(
+        "start",
+        format!("{:?}", theirs.start),
+        format!("{:?}", ours.start),
+    )
+    .or_else(|| {
+        differs(
+            "episode_length",
+            theirs.episode_length.to_string(),
+            ours.episode_length.to_string(),
+        )
+    })
+    .or_else(|| {
+        differs(
+            "wall_rule",
+            format!("{:?}", theirs.wall_rule),
+            format!("{:?}", ours.wall_rule),
+        )
+    })
+    .or_else(|| {
+        differs(
+            "stuck_window",
+            theirs.stuck_window.to_string(),
+            ours.stuck_window.to_string(),
+        )
+    })
+    .or_else(|| {
+        differs(
+            "stuck_min_progress",
+            theirs.stuck_min_progress.to_string(),
+            ours.stuck_min_progress.to_string(),
+        )
+    })
+    .or_else(|| (theirs.snake != ours.snake).then(|| "the robot's parameters differ".to_string()))
 }

@@ -307,8 +307,10 @@ fn every_bad_input_gets_its_error() {
         TaskError::Snake(SnakeError::InvalidParameter { name: "omega0", .. })
     ));
     let other = CrankTask::new(CrankConfig::experiment_4_3(), 0).unwrap();
-    assert_eq!(
-        task.restore(&other.snapshot()).unwrap_err(),
-        TaskError::ForeignSnapshot
-    );
+    match task.restore(&other.snapshot()) {
+        Err(e @ TaskError::ForeignSnapshot { .. }) => {
+            assert!(e.to_string().contains("its start is TwoSections"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
 }
