@@ -10,7 +10,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SnakeError {
     /// A physical or CPG parameter is not finite or outside its admissible range.
-    #[error("invalid parameter `{name}` = {value}: {reason}")]
+    #[error("invalid parameter `{name}` = {value:?}: {reason}")]
     InvalidParameter {
         /// Field name in [`crate::SnakeParams`].
         name: &'static str,

@@ -9,7 +9,7 @@
 pub enum LstdError {
     /// A learning constant is outside its range (gamma or lambda outside [0, 1], delta
     /// negative or not finite, a condition limit not above 1).
-    #[error("parameter {name} = {value} is outside its range {range}")]
+    #[error("parameter {name} = {value:?} is outside its range {range}")]
     InvalidParameter {
         /// The parameter's name as the paper writes it.
         name: &'static str,
