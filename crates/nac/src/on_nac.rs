@@ -38,7 +38,7 @@ impl<P: Policy> OnNac<P> {
     /// A learner for `policy` starting from theta_0 = `theta0`.
     pub fn new(policy: P, theta0: Vec<f64>, config: ValidOnNacConfig) -> Result<Self, NacError> {
         check_theta(&policy, &theta0)?;
-        let q = policy.value_dim() + policy.parameter_dim();
+        let q = policy.value_dim().saturating_add(policy.parameter_dim());
         Ok(Self {
             builder: StatisticsBuilder::new(q, config.lstd_params())
                 .map_err(|source| NacError::CriticSetup { dim: q, source })?,
