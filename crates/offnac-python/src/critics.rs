@@ -183,12 +183,9 @@ impl NativeCritic {
         let form = if recursive {
             Form::Recursive(RecursiveLstdq::new(dim, params).map_err(lstd_error)?)
         } else {
-            if dim == 0 {
-                return Err(lstd_error(LstdError::ZeroDimension));
-            }
             Form::Batch {
-                builder: StatisticsBuilder::new(dim, params),
-                total: Statistics::zeros(dim),
+                builder: StatisticsBuilder::new(dim, params).map_err(lstd_error)?,
+                total: Statistics::zeros(dim).map_err(lstd_error)?,
                 delta,
             }
         };
