@@ -123,7 +123,8 @@ class CrankCourseVectorEnv(VectorEnv):
     num_threads=2)``. Sub-environment i behaves exactly as a :class:`CrankCourseEnv` reset
     with seed ``seed + i`` and truncated after ``max_episode_steps`` steps, with Gymnasium's
     next-step autoreset: the step after an episode ends resets that sub-environment (its action
-    is ignored, reward 0). ``info`` holds the arrays ``passes``, ``contacts``, ``head`` (N x 2)
+    is ignored, reward 0). ``max_episode_steps=None`` (or -1, as for ``gymnasium.make``) sets
+    no time limit. ``info`` holds the arrays ``passes``, ``contacts``, ``head`` (N x 2)
     and ``progress``, each with its ``_key`` mask (always true).
     """
 
@@ -144,6 +145,9 @@ class CrankCourseVectorEnv(VectorEnv):
         height: int = RENDER_HEIGHT,
     ) -> None:
         _check_render_mode(render_mode, self.metadata["render_modes"])
+        if max_episode_steps is not None and max_episode_steps < 0:
+            # gymnasium.make's convention: -1 means no time limit.
+            max_episode_steps = None
         self._core = _native.CrankVectorCore(
             int(num_envs), start, max_episode_steps, int(num_threads)
         )

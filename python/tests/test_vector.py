@@ -101,5 +101,8 @@ def test_vector_render_and_errors():
         env.reset(seed=[1, 2, 3])
     with pytest.raises(ValueError, match="num_envs"):
         offnac.CrankCourseVectorEnv(num_envs=0)
+    assert gym.make_vec(ENV, num_envs=1, max_episode_steps=-1).unwrapped.max_episode_steps is None
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        offnac.CrankCourseVectorEnv(num_envs=2, max_episode_steps=0)
     with pytest.raises(ValueError, match="num_threads"):
         offnac.CrankCourseVectorEnv(num_envs=2, num_threads=0)
