@@ -26,19 +26,21 @@ pub const OBSERVATION_DIM: usize = 5;
 /// bound leaves room and d is clipped to it, which the course geometry never needs.
 pub const D_MAX: f64 = 2.0;
 
-/// Control steps of one task episode before the task is continued (the Gymnasium time limit is
-/// separate and usually shorter or equal).
+/// Control steps of one internal task episode, after which the task is continued at once (the
+/// task keeps a progress record of this length; Gymnasium's time limit is separate).
 const TASK_CHUNK: usize = 3000;
 
 /// The paper's observation (Lambda, d, nu) encoded for Gymnasium.
-pub fn encode(o: &Observation, out: &mut [f32]) {
+pub fn encode(o: &Observation) -> [f32; OBSERVATION_DIM] {
     let (sl, cl) = o.lambda.sin_cos();
     let (sn, cn) = o.nu.sin_cos();
-    out[0] = cl as f32;
-    out[1] = sl as f32;
-    out[2] = o.d.clamp(0.0, D_MAX) as f32;
-    out[3] = cn as f32;
-    out[4] = sn as f32;
+    [
+        cl as f32,
+        sl as f32,
+        o.d.clamp(0.0, D_MAX) as f32,
+        cn as f32,
+        sn as f32,
+    ]
 }
 
 /// A task error as the Python exception a user expects: a call out of order is a
@@ -133,11 +135,9 @@ impl Episode {
     }
 
     fn record(&self, observation: &Observation, reward: f64) -> StepRecord {
-        let mut encoded = [0.0; OBSERVATION_DIM];
-        encode(observation, &mut encoded);
         let head = self.task.snake().head();
         StepRecord {
-            observation: encoded,
+            observation: encode(observation),
             reward,
             terminated: self.terminated,
             passes: self.task.passes(),
