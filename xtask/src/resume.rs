@@ -148,9 +148,8 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<usize> {
         let Some((_, owner)) = name.rsplit_once(TMP_MARK) else {
             continue;
         };
-        let Some((owner_host, pid)) = owner.rsplit_once('-') else {
-            continue;
-        };
+        // `<host>-<pid>`, or `<pid>` alone as written before temporary names carried the host.
+        let (owner_host, pid) = owner.rsplit_once('-').unwrap_or((host.as_str(), owner));
         let Ok(pid) = pid.parse::<u32>() else {
             continue;
         };
