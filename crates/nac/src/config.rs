@@ -5,11 +5,12 @@
 
 use lstdq::{DEFAULT_MAX_CONDITION, LstdParams, Par, RestartConvention, SolveOptions};
 
-use crate::ConfigError;
 use crate::behaviour::Exploration;
 use crate::start_weights::StartWeights;
+use crate::{ConfigError, NaturalGradient};
 
-/// How the natural gradient eta becomes a step (Algorithm 2, line 31).
+/// How the natural gradient eta becomes a step (Algorithm 2, line 31). `docs/actor.md`
+/// compares the three rules with the paper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum StepSize {
@@ -25,35 +26,111 @@ pub enum StepSize {
         /// alpha > 0, the length of each step.
         alpha: f64,
     },
+    /// theta <- theta + alpha eta / sqrt(eta' (F + eps I) eta): a step of length alpha in the
+    /// Fisher metric, the trust-region reading of the natural gradient (the expected KL
+    /// divergence per step between the policies before and after is about alpha^2 / 2).
+    /// Invariant to a linear reparameterisation of theta when eps = 0.
+    ///
+    /// F is the importance-weighted average Fisher information of the stored steps of the
+    /// block being updated, F = sum_t rho_t phi~_t phi~_t' / sum_t rho_t, with phi~_t the
+    /// compatible features and rho_t the per-step ratio recomputed at the current theta
+    /// (Algorithm 2, lines 15-18); see [`NaturalGradient::fisher_quadratic`]. A zero
+    /// eta' (F + eps I) eta gives no step.
+    ///
+    /// [`NaturalGradient::fisher_quadratic`]: crate::NaturalGradient::fisher_quadratic
+    FisherNormalised {
+        /// alpha > 0, the Fisher length of each step.
+        alpha: f64,
+        /// eps >= 0, the damping added to F: it bounds the Euclidean step by alpha / sqrt(eps)
+        /// along directions the stored samples do not inform.
+        damping: f64,
+    },
 }
 
 impl StepSize {
     /// alpha.
     pub fn alpha(&self) -> f64 {
         match *self {
-            StepSize::Plain { alpha } | StepSize::Normalised { alpha } => alpha,
+            StepSize::Plain { alpha }
+            | StepSize::Normalised { alpha }
+            | StepSize::FisherNormalised { alpha, .. } => alpha,
         }
     }
 
-    /// The factor f with theta <- theta + f eta.
-    pub fn factor(&self, eta: &[f64]) -> f64 {
+    /// The same rule with another alpha.
+    pub fn with_alpha(&self, alpha: f64) -> Self {
+        match *self {
+            StepSize::Plain { .. } => StepSize::Plain { alpha },
+            StepSize::Normalised { .. } => StepSize::Normalised { alpha },
+            StepSize::FisherNormalised { damping, .. } => {
+                StepSize::FisherNormalised { alpha, damping }
+            }
+        }
+    }
+
+    /// The factor f with theta <- theta + f eta for the estimate `gradient` (its eta and, for
+    /// the Fisher-normalised rule, its eta' F eta).
+    pub fn factor(&self, gradient: &NaturalGradient) -> f64 {
+        let squared_norm = || gradient.eta.iter().map(|x| x * x).sum::<f64>();
         match *self {
             StepSize::Plain { alpha } => alpha,
             StepSize::Normalised { alpha } => {
-                let norm = eta.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let norm = squared_norm().sqrt();
                 if norm > 0.0 { alpha / norm } else { 0.0 }
+            }
+            StepSize::FisherNormalised { alpha, damping } => {
+                let length = (gradient.fisher_quadratic + damping * squared_norm()).sqrt();
+                if length > 0.0 && length.is_finite() {
+                    alpha / length
+                } else {
+                    0.0
+                }
             }
         }
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
         let alpha = self.alpha();
-        if alpha.is_finite() && alpha > 0.0 {
-            Ok(())
-        } else {
-            Err(ConfigError::InvalidStepSize { alpha })
+        if !(alpha.is_finite() && alpha > 0.0) {
+            return Err(ConfigError::InvalidStepSize { alpha });
         }
+        if let StepSize::FisherNormalised { damping, .. } = *self
+            && !(damping.is_finite() && damping >= 0.0)
+        {
+            return Err(ConfigError::InvalidFisherDamping { damping });
+        }
+        Ok(())
     }
+}
+
+/// How the regulariser delta enters the critic's solve (Algorithm 2, line 29).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum DeltaScale {
+    /// (A + delta I) w = b, as printed: delta is absolute, while A is a sum over the samples,
+    /// so the same delta damps a critic of few samples (on-NAC's one episode) harder than
+    /// one of many (off-NAC's store of K).
+    #[default]
+    Absolute,
+    /// (A + N delta I) w = b with N the number of samples in A: the stored steps for
+    /// off-NAC, and for on-NAC the forgetful count N <- beta N + T. This is the absolute
+    /// rule applied to the average A / N, so delta means the same for every store size.
+    PerSample,
+}
+
+/// Which importance weights off-NAC's critic uses (Algorithm 2, line 16).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum ImportanceWeights {
+    /// rho_t = pi_theta(a_t | s_t) / b(a_t | s_t), recomputed at the current theta (the paper).
+    #[default]
+    Recomputed,
+    /// rho_t = 1 for every stored step: a diagnostic for ablations, which treats the stored
+    /// trajectories as if the current policy had generated them (biased whenever theta has
+    /// moved away from the behaviour parameters).
+    Unit,
 }
 
 /// The constants off-NAC and on-NAC share: the step rule of Algorithm 2, line 31, the
@@ -73,6 +150,8 @@ pub struct LearningConstants {
     pub lambda: f64,
     /// Regulariser delta >= 0 of line 29.
     pub delta: f64,
+    /// Whether delta is absolute or per sample of A.
+    pub delta_scale: DeltaScale,
     /// The largest condition number of A + delta I the critic accepts (lstdq's default 1e12).
     pub max_condition: f64,
     /// T: the maximum number of steps of an episode (section 4.1: 3000).
@@ -86,6 +165,7 @@ impl Default for LearningConstants {
             gamma: 0.99,
             lambda: 0.999,
             delta: 1e-6,
+            delta_scale: DeltaScale::Absolute,
             max_condition: DEFAULT_MAX_CONDITION,
             max_steps: 3000,
         }
@@ -132,6 +212,9 @@ pub struct OffNacConfig {
     pub start_weights: StartWeights,
     /// How a start weight g_t > 0 at t >= 1 enters the critic's trace (see lstdq).
     pub restart: RestartConvention,
+    /// The importance weights of the critic: recomputed (the paper) or forced to one (an
+    /// ablation).
+    pub importance_weights: ImportanceWeights,
     /// Threads for the critic's block products (lines 26-27). `Par::Seq` (the default) is
     /// right when independent runs already occupy the cores; `Par::rayon(n)` speeds up a single
     /// learner. It does not change the mathematics (only the summation order of the products),
@@ -150,6 +233,7 @@ impl Default for OffNacConfig {
             exploration: Exploration::Constant { sigma: 0.0 },
             start_weights: StartWeights::InitialState,
             restart: RestartConvention::StateRestart,
+            importance_weights: ImportanceWeights::Recomputed,
             critic_parallelism: Par::Seq,
         }
     }

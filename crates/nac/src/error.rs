@@ -33,6 +33,12 @@ pub enum ConfigError {
         /// alpha.
         alpha: f64,
     },
+    /// The damping eps of the Fisher-normalised step is negative or not finite.
+    #[error("the Fisher damping eps = {damping} must be finite and >= 0")]
+    InvalidFisherDamping {
+        /// eps.
+        damping: f64,
+    },
     /// An exploration level sigma (or sigma_0) is negative or not finite.
     #[error("the exploration s.d. sigma = {sigma} must be finite and >= 0")]
     InvalidSigma {

@@ -6,10 +6,13 @@ use std::ops::Range;
 use std::time::{Duration, Instant};
 
 use lstdq::{
-    AdvantageTrajectory, LstdParams, Par, RestartConvention, SolveOptions, StatisticsBuilder,
+    AdvantageTrajectory, LstdError, LstdParams, Par, RestartConvention, SolveOptions,
+    StatisticsBuilder,
 };
 
-use crate::{NacError, NaturalGradient, Policy, Trajectory};
+use crate::{
+    DeltaScale, ImportanceWeights, NacError, NaturalGradient, Policy, SATURATION, TrajectoryStore,
+};
 
 /// Per-decision weights below this are counted as zero in the effective sample size.
 const TINY_WEIGHT: f64 = 1e-150;
@@ -20,6 +23,8 @@ const TINY_WEIGHT: f64 = 1e-150;
 pub(crate) struct Workspace {
     params: LstdParams,
     solve: SolveOptions,
+    delta_scale: DeltaScale,
+    importance_weights: ImportanceWeights,
     par: Par,
     builders: Vec<StatisticsBuilder>,
     features: Vec<f64>,
@@ -29,10 +34,18 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    pub(crate) fn new(params: LstdParams, solve: SolveOptions, par: Par) -> Self {
+    pub(crate) fn new(
+        params: LstdParams,
+        solve: SolveOptions,
+        delta_scale: DeltaScale,
+        importance_weights: ImportanceWeights,
+        par: Par,
+    ) -> Self {
         Self {
             params,
             solve,
+            delta_scale,
+            importance_weights,
             par,
             builders: Vec::new(),
             features: Vec::new(),
@@ -55,12 +68,12 @@ impl Workspace {
     }
 
     /// Lines 14-30 of Algorithm 2 for the coordinates `block` of theta.
-    pub(crate) fn estimate<'a, P: Policy>(
+    pub(crate) fn estimate<P: Policy>(
         &mut self,
         policy: &P,
         theta: &[f64],
         block: Range<usize>,
-        trajectories: impl Iterator<Item = &'a Trajectory>,
+        store: &TrajectoryStore,
         episode: usize,
         iteration: usize,
     ) -> Result<NaturalGradient, NacError> {
@@ -68,6 +81,7 @@ impl Workspace {
         let m = block.len();
         let q = p + m;
         let restart = self.params.restart();
+        let unit_weights = self.importance_weights == ImportanceWeights::Unit;
         let critic_error = |source| NacError::Critic {
             episode,
             iteration,
@@ -83,6 +97,8 @@ impl Workspace {
         let mut recompute_time = Duration::ZERO;
         let mut critic_time = Duration::ZERO;
         let (mut c_sum, mut c_sq) = (0.0, 0.0);
+        let mut rho_sum = 0.0;
+        let mut saturated = 0usize;
         self.log_weights.clear();
         let result = (|| {
             // Lines 15-18 for every trajectory first, then the critic: the two phases are
@@ -90,13 +106,12 @@ impl Workspace {
             // state in which the scalar code of the recomputation runs many times slower
             // (measured: 20x on this machine) when the two are interleaved.
             let clock = Instant::now();
-            let trajectories: Vec<&Trajectory> = trajectories.collect();
-            let total: usize = trajectories.iter().map(|t| t.len()).sum();
+            let total: usize = store.iter().map(|t| t.len()).sum();
             self.features.resize(total * m, 0.0);
             self.log_pi.resize(total, 0.0);
             self.rho.resize(total, 0.0);
             let mut offset = 0;
-            for trajectory in &trajectories {
+            for trajectory in store.iter() {
                 let t_len = trajectory.len();
                 let features = &mut self.features[offset * m..(offset + t_len) * m];
                 let log_pi = &mut self.log_pi[offset..offset + t_len];
@@ -115,10 +130,19 @@ impl Workspace {
                 let mut log_weight = 0.0;
                 let mut c = 0.0;
                 for t in 0..t_len {
-                    let log_rho = log_pi[t] - trajectory.behaviour_log_probabilities[t];
+                    let probability = log_pi[t].exp();
+                    if !(SATURATION..=1.0 - SATURATION).contains(&probability) {
+                        saturated += 1;
+                    }
+                    let log_rho = if unit_weights {
+                        0.0
+                    } else {
+                        log_pi[t] - trajectory.behaviour_log_probabilities[t]
+                    };
                     log_weight += log_rho;
                     let rho = log_rho.exp();
                     rho_out[t] = rho;
+                    rho_sum += rho;
                     let g = trajectory.start_weights[t];
                     c = match restart {
                         RestartConvention::Algorithm1Literal if t > 0 => rho * c + g,
@@ -141,7 +165,7 @@ impl Workspace {
             // Lines 20-27: the statistics of every trajectory.
             let clock = Instant::now();
             let mut offset = 0;
-            for trajectory in &trajectories {
+            for trajectory in store.iter() {
                 let t_len = trajectory.len();
                 let view = AdvantageTrajectory::new(
                     p,
@@ -162,14 +186,30 @@ impl Workspace {
             }
             let clock = Instant::now();
             let statistics = builder.finish();
-            let solution = statistics.solve_with(&self.solve).map_err(critic_error)?;
+            let solve =
+                scaled_solve(&self.solve, self.delta_scale, total as f64).map_err(critic_error)?;
+            let solution = statistics.solve_with(&solve).map_err(critic_error)?;
             critic_time += clock.elapsed();
             let (v, eta) = solution.w.split_at(p);
+            let fisher_quadratic = fisher_quadratic(
+                &self.features[..total * m],
+                &self.rho[..total],
+                eta,
+                rho_sum,
+            );
             Ok(NaturalGradient {
                 block: block.clone(),
                 eta: eta.to_vec(),
                 value_weights: v.to_vec(),
                 condition: solution.condition,
+                eta_norm: euclidean_norm(eta),
+                fisher_quadratic,
+                samples: total as f64,
+                saturated_share: if total > 0 {
+                    saturated as f64 / total as f64
+                } else {
+                    0.0
+                },
                 effective_trajectories: kish_from_logs(&self.log_weights),
                 effective_steps: if c_sq > 0.0 {
                     c_sum * c_sum / c_sq
@@ -183,6 +223,43 @@ impl Workspace {
         self.builders.push(builder);
         result
     }
+}
+
+/// The solve options with delta as the rule says: absolute, or times the `samples` in A.
+pub(crate) fn scaled_solve(
+    solve: &SolveOptions,
+    scale: DeltaScale,
+    samples: f64,
+) -> Result<SolveOptions, LstdError> {
+    match scale {
+        DeltaScale::Absolute => Ok(*solve),
+        DeltaScale::PerSample => {
+            SolveOptions::new(solve.delta() * samples)?.with_max_condition(solve.max_condition())
+        }
+    }
+}
+
+/// eta' F eta with F = sum_t w_t phi_t phi_t' / sum_t w_t, as sum_t w_t (phi_t' eta)^2 /
+/// sum_t w_t: `features` holds the phi_t row by row (length T x eta.len()), `weights` the w_t.
+/// Zero when the weights sum to zero.
+pub(crate) fn fisher_quadratic(features: &[f64], weights: &[f64], eta: &[f64], sum: f64) -> f64 {
+    let m = eta.len();
+    if m == 0 || sum <= 0.0 {
+        return 0.0;
+    }
+    let total: f64 = features
+        .chunks_exact(m)
+        .zip(weights)
+        .map(|(phi, w)| {
+            let projection: f64 = phi.iter().zip(eta).map(|(a, b)| a * b).sum();
+            w * projection * projection
+        })
+        .sum();
+    total / sum
+}
+
+pub(crate) fn euclidean_norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
 /// Kish's effective sample size (sum w)^2 / sum w^2 of weights given by their logarithms,

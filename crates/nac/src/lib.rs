@@ -86,7 +86,8 @@ mod store;
 pub use behaviour::{Exploration, SigmaSchedule, draw_behaviour};
 pub use blocks::{AllParameters, BlockSchedule};
 pub use config::{
-    LearningConstants, OffNacConfig, OnNacConfig, StepSize, ValidOffNacConfig, ValidOnNacConfig,
+    DeltaScale, ImportanceWeights, LearningConstants, OffNacConfig, OnNacConfig, StepSize,
+    ValidOffNacConfig, ValidOnNacConfig,
 };
 pub use environment::{Environment, Step, StepInfo};
 pub use error::{ConfigError, NacError};
@@ -95,7 +96,7 @@ pub use lstdq::{EpisodeEnd, LstdError, Par, RestartConvention};
 pub use off_nac::OffNac;
 pub use on_nac::OnNac;
 pub use policy::{Policy, logistic, softplus};
-pub use record::{CriticFailure, EpisodeRecord, Iteration, NaturalGradient};
+pub use record::{CriticFailure, EpisodeRecord, Iteration, NaturalGradient, SATURATION};
 pub use softmax::LinearSoftmax;
 pub use start_weights::{StartWeightRule, StartWeights};
 pub use store::{RecordedTrajectory, Trajectory, TrajectoryStore};

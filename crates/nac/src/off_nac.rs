@@ -50,6 +50,8 @@ impl<P: Policy> OffNac<P> {
         let workspace = Workspace::new(
             config.lstd_params(),
             config.solve_options(),
+            settings.constants.delta_scale,
+            settings.importance_weights,
             settings.critic_parallelism,
         );
         Ok(Self {
@@ -128,7 +130,7 @@ impl<P: Policy> OffNac<P> {
             &self.policy,
             &self.theta,
             block,
-            self.store.iter(),
+            &self.store,
             episode,
             iteration,
         )
@@ -141,7 +143,7 @@ impl<P: Policy> OffNac<P> {
         episode: usize,
         iteration: usize,
     ) -> Result<f64, NacError> {
-        let factor = self.config.get().constants.step_size.factor(&gradient.eta);
+        let factor = self.config.get().constants.step_size.factor(gradient);
         apply_step(&mut self.theta, gradient, factor, episode, iteration)?;
         Ok(factor)
     }

@@ -7,10 +7,11 @@ use lstdq::{AdvantageTrajectory, EpisodeEnd, LstdError, Statistics, StatisticsBu
 use rand::Rng;
 
 use crate::collect::collect;
+use crate::estimate::{euclidean_norm, fisher_quadratic, scaled_solve};
 use crate::off_nac::{apply_step, check_theta};
 use crate::{
     Environment, EpisodeRecord, Iteration, Learner, LearningConstants, NacError, NaturalGradient,
-    Policy, Trajectory, TrajectoryStore, ValidOnNacConfig,
+    Policy, SATURATION, Trajectory, TrajectoryStore, ValidOnNacConfig,
 };
 
 /// On-NAC: LSTD-Q(lambda) on samples of the current policy only, one update per episode.
@@ -30,6 +31,9 @@ pub struct OnNac<P: Policy> {
     store: TrajectoryStore,
     features: Vec<f64>,
     log_pi: Vec<f64>,
+    ones: Vec<f64>,
+    /// The forgetful number of samples in the statistics, N <- beta N + T.
+    samples: f64,
     episode: usize,
     last_terminal: bool,
 }
@@ -45,6 +49,8 @@ impl<P: Policy> OnNac<P> {
             statistics: None,
             features: Vec::new(),
             log_pi: Vec::new(),
+            ones: Vec::new(),
+            samples: 0.0,
             episode: 0,
             last_terminal: false,
             theta: theta0,
@@ -79,6 +85,11 @@ impl<P: Policy> OnNac<P> {
             &mut self.features,
             &mut self.log_pi,
         );
+        let saturated = self
+            .log_pi
+            .iter()
+            .filter(|lp| !(SATURATION..=1.0 - SATURATION).contains(&lp.exp()))
+            .count();
         let recompute_time = clock.elapsed();
 
         let clock = Instant::now();
@@ -93,24 +104,37 @@ impl<P: Policy> OnNac<P> {
         self.builder.finish();
         self.builder.add_advantage(&view)?;
         let fresh = self.builder.finish();
-        let statistics = match self.statistics.take() {
-            None => fresh,
+        let (statistics, samples) = match self.statistics.take() {
+            None => (fresh, t_len as f64),
             Some(mut old) => {
                 old.scale(settings.forgetting)?;
                 old.merge(&fresh)?;
-                old
+                (old, settings.forgetting * self.samples + t_len as f64)
             }
         };
-        let solution = statistics.solve_with(&self.config.solve_options());
+        self.samples = samples;
+        let solution = scaled_solve(
+            &self.config.solve_options(),
+            settings.constants.delta_scale,
+            samples,
+        )
+        .and_then(|solve| statistics.solve_with(&solve));
         self.statistics = Some(statistics);
         let solution = solution?;
         let critic_time: Duration = clock.elapsed();
         let (v, eta) = solution.w.split_at(p);
+        // On-policy: every rho_t is one, so F is the plain average over the episode's steps.
+        self.ones.resize(t_len, 1.0);
+        let fisher_quadratic = fisher_quadratic(&self.features, &self.ones, eta, t_len as f64);
         let gradient = NaturalGradient {
             block: 0..n,
             eta: eta.to_vec(),
             value_weights: v.to_vec(),
             condition: solution.condition,
+            eta_norm: euclidean_norm(eta),
+            fisher_quadratic,
+            samples,
+            saturated_share: saturated as f64 / t_len as f64,
             // On-policy: every importance weight is one.
             effective_trajectories: 1.0,
             effective_steps: t_len as f64,
@@ -175,7 +199,7 @@ impl<P: Policy> Learner for OnNac<P> {
 
         let iteration = match self.solve_newest() {
             Ok(gradient) => {
-                let step_factor = self.config.get().constants.step_size.factor(&gradient.eta);
+                let step_factor = self.config.get().constants.step_size.factor(&gradient);
                 apply_step(&mut self.theta, &gradient, step_factor, l, 0)?;
                 Iteration::Stepped {
                     gradient,

@@ -22,6 +22,25 @@ pub struct NaturalGradient {
     pub value_weights: Vec<f64>,
     /// The 1-norm condition number of A + delta I.
     pub condition: f64,
+    /// |eta|, the Euclidean norm of eta.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub eta_norm: f64,
+    /// eta' F eta, with F the importance-weighted average Fisher information of the stored
+    /// steps for the block, F = sum_t rho_t phi~_t phi~_t' / sum_t rho_t (phi~_t the compatible
+    /// features at the current theta, rho_t the per-step ratio of line 16; rho_t = 1 for
+    /// on-NAC). Computed as sum_t rho_t (phi~_t' eta)^2 / sum_t rho_t, without forming F. The
+    /// Fisher-normalised step divides by its square root (with damping).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub fisher_quadratic: f64,
+    /// The number of samples (stored steps) in A: for on-NAC the forgetful count
+    /// N <- beta N + T.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub samples: f64,
+    /// The share of stored steps whose taken action has probability pi_theta(a_t | s_t)
+    /// below 1e-3 or above 1 - 1e-3 at the current theta: steps whose compatible features
+    /// are nearly zero, so that they no longer inform eta.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub saturated_share: f64,
     /// Kish's effective sample size (sum w)^2 / sum w^2 of the whole-trajectory importance
     /// weights w_k = prod_t rho^k_t over the stored trajectories: between 1 and their number.
     pub effective_trajectories: f64,
@@ -37,6 +56,10 @@ pub struct NaturalGradient {
     #[cfg_attr(feature = "serde", serde(skip))]
     pub critic_time: Duration,
 }
+
+/// A taken action's probability below this, or above one minus this, counts as saturated
+/// in [`NaturalGradient::saturated_share`].
+pub const SATURATION: f64 = 1e-3;
 
 /// Why a policy-improvement iteration held theta: the critic's error.
 ///
@@ -97,6 +120,17 @@ impl Iteration {
     pub fn gradient(&self) -> Option<&NaturalGradient> {
         match self {
             Iteration::Stepped { gradient, .. } => Some(gradient),
+            Iteration::Held { .. } => None,
+        }
+    }
+
+    /// The Euclidean length f |eta| of the step theta took, when it stepped.
+    pub fn step_length(&self) -> Option<f64> {
+        match self {
+            Iteration::Stepped {
+                gradient,
+                step_factor,
+            } => Some(step_factor.abs() * gradient.eta.iter().map(|x| x * x).sum::<f64>().sqrt()),
             Iteration::Held { .. } => None,
         }
     }

@@ -228,10 +228,7 @@ impl MethodSettings {
     /// Sets alpha (keeping the step rule).
     pub fn with_alpha(mut self, alpha: f64) -> Self {
         let step = &mut self.constants_mut().step_size;
-        *step = match *step {
-            StepSize::Plain { .. } => StepSize::Plain { alpha },
-            StepSize::Normalised { .. } => StepSize::Normalised { alpha },
-        };
+        *step = step.with_alpha(alpha);
         self
     }
 
