@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use bench_tasks::experiments::{PolicyForm, RunOutcome};
+use bench_tasks::experiments::{PolicyForm, RunOutcome, max_abs_leaf_coefficient};
 use hier_policy::HierarchicalCpgPolicy;
 use nac::EpisodeRecord;
 use serde::{Deserialize, Serialize};
@@ -137,6 +137,11 @@ pub fn episodes_csv(record: &RunRecord, policy: PolicyForm) -> Result<Vec<u8>> {
         "eta_norm",
         "effective_trajectories",
         "held_iterations",
+        "step_length",
+        "fisher_quadratic",
+        "effective_steps",
+        "saturated_share",
+        "max_abs_leaf_theta",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -164,6 +169,11 @@ pub fn episodes_csv(record: &RunRecord, policy: PolicyForm) -> Result<Vec<u8>> {
             opt(e.eta_norm()),
             opt(e.effective_sample_size()),
             e.held_iterations().to_string(),
+            opt(e.iterations.last().and_then(|i| i.step_length())),
+            opt(e.last_gradient().map(|g| g.fisher_quadratic)),
+            opt(e.last_gradient().map(|g| g.effective_steps)),
+            opt(e.last_gradient().map(|g| g.saturated_share)),
+            opt(max_abs_leaf_coefficient(policy, &e.theta)),
         ];
         row.extend(e.theta.iter().map(|x| x.to_string()));
         row.extend(leaf_theta(policy, &e.theta).iter().map(|x| x.to_string()));

@@ -12,6 +12,7 @@
 //! - [`run`]: one learning run, a pure function of its settings and its seed.
 
 mod catalogue;
+mod diagnostics;
 mod runner;
 mod settings;
 
@@ -19,6 +20,7 @@ pub use catalogue::{
     Entry, Experiment, FigureRun, Method, PAPER_RUNS, PaperResult, SWEEP_SEED_STREAM, Scale,
     run_seed,
 };
+pub use diagnostics::{layer_of_block, max_abs_leaf_coefficient};
 pub use runner::{ExperimentError, RunOutcome, run};
 pub use settings::{
     DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_DELTA, DEFAULT_GAMMA, InitialTheta, LearnerSettings,
