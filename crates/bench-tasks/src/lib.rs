@@ -30,6 +30,7 @@ mod error;
 pub mod experiments;
 pub mod learning;
 mod start;
+pub mod statistics;
 mod task;
 
 pub use course::{BACK_WALL_Y, CrankCourse, ENTRY_Y, EXIT_X, EXIT_Y};
