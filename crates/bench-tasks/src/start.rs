@@ -20,6 +20,9 @@ pub enum StartDistribution {
     /// Experiment 4.3: with probability 1/2 head at x ~ U[-0.2, 0.2], y = -1.13, heading +y;
     /// otherwise head at x = 4.12, y ~ U[2.8, 3.2], heading +x (in the horizontal section).
     TwoSections,
+    /// The first-straight half of [`StartDistribution::TwoSections`] alone: head at
+    /// x ~ U[-0.2, 0.2], y = -1.13, heading +y (a test from here covers the whole course).
+    FirstSectionOfTwo,
     /// Always this pose (for tests and pictures).
     Fixed(StartPose),
 }
@@ -30,6 +33,11 @@ impl StartDistribution {
         match *self {
             StartDistribution::FirstStraight => StartPose {
                 head: Point::new(rng.random_range(-0.4..=0.4), -1.37),
+                heading: FRAC_PI_2,
+                lambda: 0.0,
+            },
+            StartDistribution::FirstSectionOfTwo => StartPose {
+                head: Point::new(rng.random_range(-0.2..=0.2), -1.13),
                 heading: FRAC_PI_2,
                 lambda: 0.0,
             },
@@ -50,5 +58,29 @@ impl StartDistribution {
             }
             StartDistribution::Fixed(pose) => pose,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_first_section_of_two_is_always_the_first_straight() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut horizontal = 0;
+        for _ in 0..200 {
+            let pose = StartDistribution::FirstSectionOfTwo.sample(&mut rng);
+            assert_eq!((pose.head.y, pose.heading), (-1.13, FRAC_PI_2));
+            assert!((-0.2..=0.2).contains(&pose.head.x));
+            if StartDistribution::TwoSections.sample(&mut rng).heading == 0.0 {
+                horizontal += 1;
+            }
+        }
+        // The two-section distribution starts about half its episodes in the horizontal
+        // section (200 draws: 100 +- 7 standard deviation; seed fixed).
+        assert!((70..130).contains(&horizontal), "{horizontal}");
     }
 }

@@ -23,6 +23,7 @@ pub use catalogue::{
 pub use diagnostics::{layer_of_block, max_abs_leaf_coefficient};
 pub use runner::{ExperimentError, RunOutcome, run};
 pub use settings::{
-    DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_DELTA, DEFAULT_GAMMA, InitialTheta, LearnerSettings,
-    MethodSettings, PolicyForm, initial_theta,
+    DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_DELTA, DEFAULT_GAMMA, FAITHFUL_ALPHA, FAITHFUL_DAMPING,
+    FAITHFUL_DELTA, InitialTheta, LearnerSettings, MethodSettings, PolicyForm, Profile,
+    initial_theta,
 };

@@ -138,7 +138,7 @@ where
     let evaluation = evaluate(
         &policy,
         &theta,
-        &settings.task,
+        &settings.evaluation_task(),
         eval_seed,
         settings.passes_for_success,
         settings.evaluation_steps,

@@ -4,12 +4,65 @@
 
 use hier_policy::HierarchicalCpgPolicy;
 use nac::{
-    Exploration, LearningConstants, OffNacConfig, OnNacConfig, Policy, StartWeights, StepSize,
+    DeltaScale, Exploration, LearningConstants, OffNacConfig, OnNacConfig, Policy, StartWeights,
+    StepSize,
 };
 use rand::Rng;
 
-use super::Method;
-use crate::CrankConfig;
+use super::{Experiment, Method};
+use crate::{CrankConfig, StartDistribution};
+
+/// A named protocol: the step rule, the critic's regulariser, Table 4's start and test.
+/// Every profile keeps the paper's K, K0, M, lambda, sigma schedules, T and the tasks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum Profile {
+    /// The constant set of the first reproduction, whose results `docs/results.md` reports:
+    /// Euclidean-normalised steps of length [`DEFAULT_ALPHA`], absolute delta =
+    /// [`DEFAULT_DELTA`], gamma = [`DEFAULT_GAMMA`], on-NAC beta = [`DEFAULT_BETA`]; Table 4's
+    /// flat policy started from the tree's start copied to its leaves and both Table 4
+    /// methods tested from either section of the course.
+    FirstReproduction,
+    /// The protocol closer to the paper: the Fisher-normalised step (a trust region in the
+    /// policy's own metric, invariant to the tree's layer scales) with damping
+    /// [`FAITHFUL_DAMPING`], delta per sample of A ([`FAITHFUL_DELTA`], inside the range of
+    /// the store's Fisher eigenvalues), Table 4's flat theta_0 drawn independently per leaf
+    /// from the paper's range U[-10, 10], and both Table 4 methods tested from the first
+    /// straight. alpha = [`FAITHFUL_ALPHA`] is the centre of `cargo xtask tune`'s grid, not
+    /// a tuned value.
+    Faithful,
+}
+
+impl Profile {
+    /// Every profile.
+    pub const ALL: [Profile; 2] = [Profile::FirstReproduction, Profile::Faithful];
+
+    /// The short name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::FirstReproduction => "first-reproduction",
+            Profile::Faithful => "faithful",
+        }
+    }
+
+    /// The profile of a short name.
+    pub fn from_name(name: &str) -> Option<Profile> {
+        Profile::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
+/// alpha of the [`Profile::Faithful`] step: the Fisher length of each step, so that the
+/// expected KL divergence per stored step between the policies before and after is about
+/// alpha^2 / 2.
+pub const FAITHFUL_ALPHA: f64 = 0.1;
+/// eps of the [`Profile::Faithful`] step: bounds the Euclidean step by alpha / sqrt(eps)
+/// along directions the store does not inform.
+pub const FAITHFUL_DAMPING: f64 = 1e-4;
+/// delta per sample of A in [`Profile::Faithful`]: A / N is of the order of the policy's
+/// Fisher matrix, whose eigenvalues on the crank task lie between about 1e-2 and 1, so
+/// 1e-2 damps only the least-informed directions.
+pub const FAITHFUL_DELTA: f64 = 1e-2;
 
 /// The policy parameterisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,6 +129,8 @@ pub struct MethodSettings {
     pub passes_for_success: usize,
     /// The test's step limit.
     pub evaluation_steps: usize,
+    /// Where the test starts the robot, when not the task's own start distribution.
+    pub evaluation_start: Option<StartDistribution>,
 }
 
 /// The step size both Table 1 methods use: normalised steps of length alpha
@@ -149,6 +204,7 @@ impl MethodSettings {
             release: None,
             passes_for_success: 2,
             evaluation_steps: 40_000,
+            evaluation_start: None,
         };
         match method {
             Method::OffNac => base(
@@ -207,6 +263,48 @@ impl MethodSettings {
                 LearnerSettings::OffNac(hier),
             ),
         }
+    }
+
+    /// The settings of `method` under `profile` ([`MethodSettings::paper`] is
+    /// [`Profile::FirstReproduction`]).
+    pub fn with_profile(method: Method, profile: Profile) -> Self {
+        let mut settings = Self::paper(method);
+        match profile {
+            Profile::FirstReproduction => {}
+            Profile::Faithful => {
+                let constants = settings.constants_mut();
+                constants.step_size = StepSize::FisherNormalised {
+                    alpha: FAITHFUL_ALPHA,
+                    damping: FAITHFUL_DAMPING,
+                };
+                constants.delta = FAITHFUL_DELTA;
+                constants.delta_scale = DeltaScale::PerSample;
+                if method.experiment() == Experiment::Table4 {
+                    // The test from the first straight only, so that the whole course is
+                    // tested in every run (the learning episodes keep section 4.3's two
+                    // start sections).
+                    settings.evaluation_start = Some(StartDistribution::FirstSectionOfTwo);
+                }
+                if method == Method::Flat32 {
+                    // 32 independent draws from the paper's range, not the tree's
+                    // 2-dimensional start copied to 16 leaves each.
+                    settings.initial = InitialTheta::Uniform {
+                        low: -10.0,
+                        high: 10.0,
+                    };
+                }
+            }
+        }
+        settings
+    }
+
+    /// The task of the test after learning: the learning task with the test's start.
+    pub fn evaluation_task(&self) -> CrankConfig {
+        let mut task = self.task.clone();
+        if let Some(start) = self.evaluation_start {
+            task.start = start;
+        }
+        task
     }
 
     /// The learner's step rule, critic constants and episode length.
@@ -269,6 +367,67 @@ pub fn initial_theta<R: Rng + ?Sized>(
                     .map(|i| if i < 16 { top[0] } else { top[1] })
                     .collect(),
                 PolicyForm::Flat4 => vec![top[0], top[0], top[1], top[1]],
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_first_reproduction_profile_is_the_paper_settings_of_before() {
+        for method in Method::ALL {
+            let settings = MethodSettings::with_profile(method, Profile::FirstReproduction);
+            assert_eq!(settings, MethodSettings::paper(method));
+            assert_eq!(
+                settings.constants().step_size,
+                StepSize::Normalised {
+                    alpha: DEFAULT_ALPHA
+                }
+            );
+            assert_eq!(settings.constants().delta_scale, DeltaScale::Absolute);
+            assert_eq!(settings.evaluation_task(), settings.task);
+        }
+        for profile in Profile::ALL {
+            assert_eq!(Profile::from_name(profile.name()), Some(profile));
+        }
+    }
+
+    #[test]
+    fn the_faithful_profile_draws_every_leaf_and_tests_from_the_first_straight() {
+        let flat = MethodSettings::with_profile(Method::Flat32, Profile::Faithful);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let theta0 = initial_theta(flat.policy, flat.initial, &mut rng);
+        assert_eq!(theta0.len(), 32);
+        assert!(theta0.iter().all(|t| (-10.0..=10.0).contains(t)));
+        // Independent draws: not two blocks of 16 equal values, as the tree's start gives.
+        let mut distinct = theta0.clone();
+        distinct.sort_by(f64::total_cmp);
+        distinct.dedup();
+        assert_eq!(distinct.len(), 32);
+        // The tree keeps its documented start.
+        let tree = MethodSettings::with_profile(Method::Hierarchical, Profile::Faithful);
+        assert_eq!(
+            tree.initial,
+            MethodSettings::paper(Method::Hierarchical).initial
+        );
+        for method in Method::ALL {
+            let settings = MethodSettings::with_profile(method, Profile::Faithful);
+            assert!(matches!(
+                settings.constants().step_size,
+                StepSize::FisherNormalised { .. }
+            ));
+            assert_eq!(settings.constants().delta_scale, DeltaScale::PerSample);
+            let test_start = settings.evaluation_task().start;
+            if method.experiment() == Experiment::Table4 {
+                assert_eq!(settings.task.start, StartDistribution::TwoSections);
+                assert_eq!(test_start, StartDistribution::FirstSectionOfTwo);
+            } else {
+                assert_eq!(test_start, settings.task.start);
             }
         }
     }
