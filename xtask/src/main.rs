@@ -10,6 +10,7 @@ mod replay;
 mod store;
 mod summary;
 mod sweep;
+mod tune;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -120,6 +121,9 @@ enum Command {
     },
     /// An interactive replay of a rollout, or of a learning run, as one HTML file.
     Replay(replay::ReplayArgs),
+    /// Choose each method's constants by successive halving on training seeds, with the same
+    /// budget for every method, and run the choice on held-out seeds.
+    Tune(tune::TuneArgs),
 }
 
 fn main() -> Result<()> {
@@ -132,6 +136,7 @@ fn main() -> Result<()> {
         }
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
         Command::Replay(args) => replay::run(&args),
+        Command::Tune(args) => tune::run(&args),
     }
 }
 

@@ -94,6 +94,10 @@ pub struct Scale {
 /// experiment's, so that its runs never share seeds with a table's).
 pub const SWEEP_SEED_STREAM: u64 = 7 << 32;
 
+/// The seed stream of the training runs of `cargo xtask tune`: apart from every experiment's,
+/// so that the constants are chosen on seeds the tables (the held-out evaluation) never use.
+pub const TUNE_SEED_STREAM: u64 = 8 << 32;
+
 const TABLE1: [Entry; 3] = [
     Entry {
         method: Method::OffNac,
@@ -339,6 +343,7 @@ mod tests {
     fn seed_streams_are_disjoint_for_a_million_runs() {
         let mut streams: Vec<u64> = Experiment::ALL.iter().map(|e| e.seed_stream()).collect();
         streams.push(SWEEP_SEED_STREAM);
+        streams.push(TUNE_SEED_STREAM);
         streams.sort();
         for pair in streams.windows(2) {
             assert!(pair[1] - pair[0] >= 1 << 20);

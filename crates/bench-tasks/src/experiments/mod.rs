@@ -18,7 +18,7 @@ mod settings;
 
 pub use catalogue::{
     Entry, Experiment, FigureRun, Method, PAPER_RUNS, PaperResult, SWEEP_SEED_STREAM, Scale,
-    run_seed,
+    TUNE_SEED_STREAM, run_seed,
 };
 pub use diagnostics::{layer_of_block, max_abs_leaf_coefficient};
 pub use runner::{ExperimentError, RunOutcome, run};
