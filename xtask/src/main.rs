@@ -2,6 +2,7 @@
 //! runs, files, progress bars, tables and figures; the learning lives in the library crates.
 //! Only this crate touches files and the terminal.
 
+mod claims;
 mod experiments;
 mod figures;
 mod pictures;
@@ -124,6 +125,9 @@ enum Command {
     /// Choose each method's constants by successive halving on training seeds, with the same
     /// budget for every method, and run the choice on held-out seeds.
     Tune(tune::TuneArgs),
+    /// The claims table (the paper's three comparisons, with intervals and verdicts) from the
+    /// run files in DIR.
+    Claims(claims::ClaimsArgs),
 }
 
 fn main() -> Result<()> {
@@ -137,6 +141,7 @@ fn main() -> Result<()> {
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
         Command::Replay(args) => replay::run(&args),
         Command::Tune(args) => tune::run(&args),
+        Command::Claims(args) => claims::run(&args),
     }
 }
 
