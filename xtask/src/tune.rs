@@ -32,8 +32,11 @@ use crate::experiments::{ExperimentPlan, MethodPlan};
 use crate::store::{RunRecord, Shard, load_runs, write_atomic};
 use crate::summary::git_revision;
 
-/// The Fisher lengths alpha of the grid.
-pub const GRID_ALPHAS: [f64; 3] = [0.03, 0.1, 0.3];
+/// The Fisher lengths alpha of the grid. A first quick tuning of Table 1 (30 episodes, one
+/// then two training runs per candidate, over 0.03, 0.1 and 0.3) chose 0.3, the top of that
+/// grid, for all three methods, and 0.03 passed last or never; the grid is centred one step
+/// higher.
+pub const GRID_ALPHAS: [f64; 3] = [0.1, 0.3, 1.0];
 /// The per-sample regularisers delta of the grid.
 pub const GRID_DELTAS: [f64; 3] = [1e-3, 1e-2, 1e-1];
 

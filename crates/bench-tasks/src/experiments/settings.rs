@@ -55,7 +55,7 @@ impl Profile {
 /// alpha of the [`Profile::Faithful`] step: the Fisher length of each step, so that the
 /// expected KL divergence per stored step between the policies before and after is about
 /// alpha^2 / 2.
-pub const FAITHFUL_ALPHA: f64 = 0.1;
+pub const FAITHFUL_ALPHA: f64 = 0.3;
 /// eps of the [`Profile::Faithful`] step: bounds the Euclidean step by alpha / sqrt(eps)
 /// along directions the store does not inform.
 pub const FAITHFUL_DAMPING: f64 = 1e-4;
