@@ -3,7 +3,8 @@
 //! on held-out seeds.
 //!
 //! The grid is the same for every method (alpha of the Fisher-normalised step times delta per
-//! sample, on top of the `faithful` profile), and so is the schedule: round r runs every
+//! sample, on top of the `faithful` profile, with one damping eps given by `--damping`), and
+//! so is the schedule: round r runs every
 //! surviving candidate on the training runs 0..R_0 2^r (the runs of earlier rounds are reused),
 //! then keeps the better half. A candidate's rank is its number of successful runs, then its
 //! mean episode of the first pass (a run without a pass counts as the episode budget), then its
@@ -21,9 +22,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 use bench_tasks::experiments::{
-    Experiment, FigureRun, Method, MethodSettings, Profile, TUNE_SEED_STREAM,
+    Experiment, FAITHFUL_DAMPING, FigureRun, Method, MethodSettings, Profile, TUNE_SEED_STREAM,
 };
 use bench_tasks::statistics::{Bootstrap, Interval, interquartile_mean, mean, wilson};
+use nac::StepSize;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -74,6 +76,10 @@ pub struct TuneArgs {
     /// Run only share I of N of each round's runs.
     #[arg(long)]
     shard: Option<Shard>,
+    /// The damping eps of the Fisher-normalised step, the same for the whole grid (default:
+    /// the faithful profile's).
+    #[arg(long, default_value_t = FAITHFUL_DAMPING)]
+    damping: f64,
 }
 
 fn parse_experiment(name: &str) -> Result<Experiment> {
@@ -88,31 +94,46 @@ pub struct Candidate {
     pub alpha: f64,
     /// delta per sample.
     pub delta: f64,
+    /// eps, the damping of the step (fixed over the grid).
+    pub damping: f64,
 }
 
 impl Candidate {
-    /// The grid, in its declared order (the last tie-breaker).
-    pub fn grid() -> Vec<Candidate> {
+    /// The grid with damping `damping`, in its declared order (the last tie-breaker).
+    pub fn grid(damping: f64) -> Vec<Candidate> {
         GRID_ALPHAS
             .iter()
             .flat_map(|&alpha| {
-                GRID_DELTAS
-                    .iter()
-                    .map(move |&delta| Candidate { alpha, delta })
+                GRID_DELTAS.iter().map(move |&delta| Candidate {
+                    alpha,
+                    delta,
+                    damping,
+                })
             })
             .collect()
     }
 
     /// The run directory's name of `method` at this point.
     pub fn name(&self, method: Method) -> String {
-        format!("{}_alpha{}_delta{}", method.name(), self.alpha, self.delta)
+        format!(
+            "{}_alpha{}_delta{}_eps{}",
+            method.name(),
+            self.alpha,
+            self.delta,
+            self.damping
+        )
     }
 
     /// The settings of `method` at this point.
     pub fn settings(&self, method: Method) -> MethodSettings {
-        MethodSettings::with_profile(method, Profile::Faithful)
+        let mut settings = MethodSettings::with_profile(method, Profile::Faithful)
             .with_alpha(self.alpha)
-            .with_delta(self.delta)
+            .with_delta(self.delta);
+        settings.constants_mut().step_size = StepSize::FisherNormalised {
+            alpha: self.alpha,
+            damping: self.damping,
+        };
+        settings
     }
 }
 
@@ -220,7 +241,10 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         .max(1);
     let shard = args.shard.unwrap_or(Shard::ALL);
     let out = args.out.join("tune");
-    let grid = Candidate::grid();
+    if !(args.damping.is_finite() && args.damping >= 0.0) {
+        bail!("--damping must be finite and >= 0");
+    }
+    let grid = Candidate::grid(args.damping);
     let methods: Vec<Method> = experiment.entries().iter().map(|e| e.method).collect();
     let mut tunings: Vec<MethodTuning> = methods
         .iter()
@@ -462,10 +486,11 @@ fn held_out_summary(runs: &[RunRecord], seed: u64) -> Result<Option<HeldOut>> {
 
 fn markdown(record: &TuneRecord) -> String {
     let mut s = format!(
-        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} (Fisher-normalised step) x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per run: {} learning episodes per method. Master seed {}, git revision `{}`.\n",
+        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} (Fisher-normalised step, damping eps = {}) x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per run: {} learning episodes per method. Master seed {}, git revision `{}`.\n",
         record.experiment.name(),
         record.profile.name(),
         GRID_ALPHAS,
+        record.grid.first().map_or(FAITHFUL_DAMPING, |c| c.damping),
         GRID_DELTAS,
         record.first_round_runs,
         record.rounds,
@@ -533,7 +558,11 @@ mod tests {
 
     fn s(alpha: f64, successes: usize, mean_first_pass: f64) -> Score {
         Score {
-            candidate: Candidate { alpha, delta: 0.0 },
+            candidate: Candidate {
+                alpha,
+                delta: 0.0,
+                damping: 0.0,
+            },
             runs: 4,
             successes,
             mean_first_pass,
@@ -556,13 +585,20 @@ mod tests {
 
     #[test]
     fn the_grid_is_declared_and_every_method_gets_the_same_settings_but_its_own() {
-        let grid = Candidate::grid();
+        let grid = Candidate::grid(1e-2);
         assert_eq!(grid.len(), GRID_ALPHAS.len() * GRID_DELTAS.len());
         let c = grid[4];
         for method in Method::ALL {
             let settings = c.settings(method);
             assert_eq!(settings.constants().step_size.alpha(), c.alpha);
             assert_eq!(settings.constants().delta, c.delta);
+            assert_eq!(
+                settings.constants().step_size,
+                StepSize::FisherNormalised {
+                    alpha: c.alpha,
+                    damping: 1e-2
+                }
+            );
             assert_eq!(settings.method, method);
         }
         assert_ne!(c.name(Method::OffNac), c.name(Method::OnNac));
