@@ -13,7 +13,7 @@
 //!
 //! Training runs draw their seeds from `TUNE_SEED_STREAM`, the held-out runs from the
 //! experiment's own stream (the seeds `reproduce` uses), so the choice never sees them. Runs
-//! are the ordinary run files, under `OUT/tune/<experiment>/`; `--shard I/N` runs share I of
+//! are the ordinary run files, under `OUT/tune/EXPERIMENT/`; `--shard I/N` runs share I of
 //! each round's missing runs, and a round whose runs are not all there yet (other shards
 //! still running) stops the command until it is called again. `tune.json` and `tune.md`
 //! record the grid, every round's scores, the choice and the held-out results.
@@ -70,7 +70,7 @@ pub struct TuneArgs {
     /// Threads for the runs.
     #[arg(long)]
     jobs: Option<usize>,
-    /// Output directory (the runs go to OUT/tune/<experiment>/).
+    /// Output directory (the runs go to OUT/tune/EXPERIMENT/).
     #[arg(long, default_value = "results")]
     out: PathBuf,
     /// Run only share I of N of each round's runs.
