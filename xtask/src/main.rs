@@ -2,6 +2,7 @@
 //! runs, files, progress bars, tables and figures; the learning lives in the library crates.
 //! Only this crate touches files and the terminal.
 
+mod claims;
 mod cluster;
 mod experiments;
 mod figures;
@@ -13,6 +14,7 @@ mod store;
 mod summary;
 mod sweep;
 mod test_suite;
+mod tune;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -142,6 +144,12 @@ enum Command {
     },
     /// An interactive replay of a rollout, or of a learning run, as one HTML file.
     Replay(replay::ReplayArgs),
+    /// Choose each method's constants by successive halving on training seeds, with the same
+    /// budget for every method, and run the choice on held-out seeds.
+    Tune(tune::TuneArgs),
+    /// The claims table (the paper's three comparisons, with intervals and verdicts) from the
+    /// run files in DIR.
+    Claims(claims::ClaimsArgs),
 }
 
 fn main() -> Result<()> {
@@ -153,6 +161,8 @@ fn main() -> Result<()> {
         Command::Sweep { args } => sweep::sweep(&context_of(&args)?, &scale_of(&args)),
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
         Command::Replay(args) => replay::run(&args),
+        Command::Tune(args) => tune::run(&args),
+        Command::Claims(args) => claims::run(&args),
     }
 }
 
@@ -192,9 +202,30 @@ pub(crate) struct RunContext {
 /// `SLURM_CPUS_PER_TASK` when `--jobs` is (`cluster`); what was taken from Slurm is printed
 /// as the first line of output.
 fn context_of(args: &RunArgs) -> Result<RunContext> {
+    context(
+        &args.out,
+        args.seed,
+        args.jobs,
+        args.shard,
+        args.recompute,
+        args.any_revision,
+    )
+}
+
+/// The checks of a command that computes runs (`reproduce`, `sweep`, `tune`): at least one
+/// job, the share (from `--shard` or a Slurm array task), a writable output directory, the
+/// code revision.
+pub(crate) fn context(
+    out: &Path,
+    master_seed: u64,
+    jobs: Option<usize>,
+    shard: Option<Shard>,
+    recompute: bool,
+    any_revision: bool,
+) -> Result<RunContext> {
     let env = cluster::process_environment;
     let mut from_slurm = Vec::new();
-    let jobs = match args.jobs {
+    let jobs = match jobs {
         Some(0) => bail!("--jobs 0: at least one job is needed"),
         Some(n) => n,
         None => match cluster::cpus_per_task(env)? {
@@ -205,7 +236,7 @@ fn context_of(args: &RunArgs) -> Result<RunContext> {
             None => std::thread::available_parallelism().map_or(1, |n| n.get()),
         },
     };
-    let shard = match args.shard {
+    let shard = match shard {
         Some(shard) => shard,
         None => match cluster::array_share(env)? {
             Some(share) => {
@@ -215,18 +246,18 @@ fn context_of(args: &RunArgs) -> Result<RunContext> {
             None => Shard::ALL,
         },
     };
-    check_writable(&args.out)?;
+    check_writable(out)?;
     if !from_slurm.is_empty() {
         println!("{}", from_slurm.join("; "));
     }
     Ok(RunContext {
-        out: args.out.clone(),
-        master_seed: args.seed,
+        out: out.to_path_buf(),
+        master_seed,
         jobs,
         shard,
         revision: summary::git_revision(),
-        recompute: args.recompute,
-        any_revision: args.any_revision,
+        recompute,
+        any_revision,
     })
 }
 
