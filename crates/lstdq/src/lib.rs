@@ -47,6 +47,7 @@ mod params;
 mod sherman_morrison;
 mod solve;
 mod statistics;
+mod stream;
 mod trace;
 mod trajectory;
 

@@ -3,7 +3,8 @@
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 
-use crate::trace::{TraceScratch, check_trace_bound, for_each_sample};
+use crate::stream::{Screen, StreamSource};
+use crate::trace::{check_trace_bound, next_trace_weight};
 use crate::{AdvantageTrajectory, LstdError, LstdParams, QTrajectory};
 
 /// The sums A = sum_k A^k and b = sum_k b^k over trajectories (Algorithm 1, line 13, without
@@ -124,6 +125,11 @@ impl Statistics {
 /// O(T q) and sequential; the products carry the O(T q^2) flops. Blocks span trajectory
 /// boundaries, so short trajectories cost no extra calls.
 ///
+/// Each number of a trajectory is read once: the pass that writes the columns also screens the
+/// values (`docs/critics.md`, "One pass over the numbers"). Only a trajectory that fails the
+/// screen is read again, by the exact checks that name its first bad value; it is then undone,
+/// so a refused trajectory leaves the builder unchanged.
+///
 /// The builder keeps its buffers across [`StatisticsBuilder::finish`], so one builder serves
 /// every policy-improvement iteration without allocating.
 #[derive(Debug, Clone)]
@@ -135,7 +141,11 @@ pub struct StatisticsBuilder {
     z_block: Vec<f64>,
     d_block: Vec<f64>,
     a_aug: Mat<f64>,
-    scratch: TraceScratch,
+    /// The products of blocks multiplied while a trajectory is being added, kept apart until
+    /// the trajectory is accepted (zero between trajectories).
+    a_pending: Mat<f64>,
+    /// z_{t-1} when the block that held it was multiplied, or zero at a trajectory's start.
+    carry: Vec<f64>,
     trajectories: usize,
     samples: u64,
     par: Par,
@@ -145,8 +155,7 @@ impl StatisticsBuilder {
     /// A builder for critic dimension `dim` (q) with the given constants. The products run on
     /// the calling thread; see [`StatisticsBuilder::with_parallelism`].
     pub fn new(dim: usize, params: LstdParams) -> Self {
-        // About 256 KiB per block: the two blocks stay in the second-level cache.
-        let block_cols = (32_768 / dim.max(1)).clamp(256, 8_192);
+        let block_cols = default_block_columns(dim);
         Self {
             q: dim,
             params,
@@ -155,7 +164,8 @@ impl StatisticsBuilder {
             z_block: vec![0.0; dim * block_cols],
             d_block: vec![0.0; (dim + 1) * block_cols],
             a_aug: Mat::zeros(dim, dim + 1),
-            scratch: TraceScratch::new(dim),
+            a_pending: Mat::zeros(dim, dim + 1),
+            carry: vec![0.0; dim],
             trajectories: 0,
             samples: 0,
             par: Par::Seq,
@@ -170,8 +180,9 @@ impl StatisticsBuilder {
     }
 
     /// Sets how many samples a block holds before it is multiplied (at least 1; the default
-    /// keeps each block near 256 KiB). Larger blocks mean fewer, larger products; the
-    /// statistics do not depend on it beyond rounding. Pending samples are multiplied first.
+    /// keeps each block's two matrices near 128 KiB, inside the second-level cache). Larger
+    /// blocks mean fewer, larger products; the statistics do not depend on it beyond rounding.
+    /// Pending samples are multiplied first.
     pub fn with_block_columns(mut self, columns: usize) -> Self {
         self.flush();
         let columns = columns.max(1);
@@ -199,16 +210,20 @@ impl StatisticsBuilder {
     /// Adds one trajectory of (off-policy) LSTDQ(lambda), Algorithm 1 lines 3-11. On-policy
     /// LSTDQ(lambda) (eq. 2-3) is the case rho = 1, g_0 = 1.
     ///
-    /// The trajectory is checked in full before anything is accumulated: on error the builder
-    /// is unchanged.
+    /// The trajectory is checked in full before anything is kept: on error the builder is
+    /// unchanged.
     pub fn add(&mut self, trajectory: &QTrajectory<'_>) -> Result<(), LstdError> {
         if self.q == 0 {
             return Err(LstdError::ZeroDimension);
         }
+        if let Some(shaped) = trajectory.shaped(self.q)
+            && self.stream(&shaped, true)
+        {
+            return Ok(());
+        }
         let valid = trajectory.validate(self.trajectories, self.q)?;
         check_trace_bound(&valid, &self.params, self.trajectories)?;
-        self.accumulate(&valid);
-        Ok(())
+        self.stream_checked(trajectory.shaped(self.q))
     }
 
     /// Adds one trajectory of off-policy LSTD-Q(lambda) (section 2.4): phi~_t = [psi_t; adv_t]
@@ -217,10 +232,14 @@ impl StatisticsBuilder {
         if self.q == 0 {
             return Err(LstdError::ZeroDimension);
         }
+        if let Some(shaped) = trajectory.shaped(self.q)
+            && self.stream(&shaped, true)
+        {
+            return Ok(());
+        }
         let valid = trajectory.validate(self.trajectories, self.q)?;
         check_trace_bound(&valid, &self.params, self.trajectories)?;
-        self.accumulate(&valid);
-        Ok(())
+        self.stream_checked(trajectory.shaped(self.q))
     }
 
     /// Returns the statistics of everything added since the last call and resets the builder
@@ -241,33 +260,103 @@ impl StatisticsBuilder {
         stats
     }
 
-    fn accumulate<S: crate::trajectory::SampleSource>(&mut self, source: &S) {
-        let q = self.q;
-        let Self {
-            params,
-            block_cols,
-            filled,
-            z_block,
-            d_block,
-            a_aug,
-            scratch,
-            par,
-            ..
-        } = self;
-        for_each_sample(source, params, scratch, |z, d, r| {
-            let j = *filled;
-            z_block[j * q..(j + 1) * q].copy_from_slice(z);
-            let col = &mut d_block[j * (q + 1)..(j + 1) * (q + 1)];
-            col[..q].copy_from_slice(d);
-            col[q] = r;
-            *filled += 1;
-            if *filled == *block_cols {
-                multiply_block(a_aug, z_block, d_block, q, *filled, *par);
-                *filled = 0;
+    /// Accumulates a trajectory that passed the exact checks but not the screen (values near
+    /// overflow). The shape check agrees with the exact one, so `shaped` is always there.
+    fn stream_checked<S: StreamSource>(&mut self, shaped: Option<S>) -> Result<(), LstdError> {
+        match shaped {
+            Some(s) => {
+                self.stream(&s, false);
+                Ok(())
             }
-        });
+            None => Err(LstdError::EmptyTrajectory {
+                trajectory: self.trajectories,
+            }),
+        }
+    }
+
+    /// The fused pass over one trajectory: writes the columns, multiplies full blocks and, when
+    /// `screen` is set, screens the values. Returns whether the trajectory was kept; when it was
+    /// not, the builder is as before the call.
+    fn stream<S: StreamSource>(&mut self, source: &S, screen: bool) -> bool {
+        let q = self.q;
+        let gamma = self.params.gamma();
+        let gl = gamma * self.params.lambda();
+        let restart = self.params.restart();
+        let t_len = source.len();
+        // The columns before `committed` belong to trajectories already accepted.
+        let mut committed = self.filled;
+        let mut spilled = false;
+        let mut check = Screen::new();
+        let mut c = 0.0;
+        self.carry.fill(0.0);
+        for t in 0..t_len {
+            let rho = source.rho(t);
+            let g = source.start_weight(t);
+            c = next_trace_weight(restart, t, c, rho, g);
+            let decay = gl * rho;
+            let j = self.filled;
+            let (before, from_j) = self.z_block.split_at_mut(j * q);
+            let previous: &[f64] = if j == 0 || t == 0 {
+                &self.carry
+            } else {
+                &before[(j - 1) * q..]
+            };
+            let z = &mut from_j[..q];
+            let d = &mut self.d_block[j * (q + 1)..(j + 1) * (q + 1)];
+            let norm = source.write_step(t, gamma, decay, c, previous, z, d);
+            let r = source.reward(t);
+            d[q] = r;
+            check.step(rho, g, decay, c, norm, r);
+            self.filled += 1;
+            if self.filled == self.block_cols {
+                let last = (self.filled - 1) * q;
+                self.carry.copy_from_slice(&self.z_block[last..last + q]);
+                self.spill(committed);
+                committed = 0;
+                spilled = true;
+            }
+        }
+        if screen && !check.passes(c, source.tail_is_valid()) {
+            if spilled {
+                self.a_pending.fill(0.0);
+                self.filled = 0;
+            } else {
+                self.filled = committed;
+            }
+            return false;
+        }
+        if spilled {
+            self.a_aug += &self.a_pending;
+            self.a_pending.fill(0.0);
+        }
         self.trajectories += 1;
-        self.samples += source.len() as u64;
+        self.samples += t_len as u64;
+        true
+    }
+
+    /// Multiplies a full block while a trajectory is being added: the first `committed`
+    /// columns into the statistics, the rest into the pending product.
+    fn spill(&mut self, committed: usize) {
+        let (q, cols) = (self.q, self.filled);
+        if committed > 0 {
+            multiply_block(
+                &mut self.a_aug,
+                &self.z_block[..q * committed],
+                &self.d_block[..(q + 1) * committed],
+                q,
+                committed,
+                self.par,
+            );
+        }
+        multiply_block(
+            &mut self.a_pending,
+            &self.z_block[q * committed..q * cols],
+            &self.d_block[(q + 1) * committed..(q + 1) * cols],
+            q,
+            cols - committed,
+            self.par,
+        );
+        self.filled = 0;
     }
 
     fn flush(&mut self) {
@@ -283,6 +372,12 @@ impl StatisticsBuilder {
             self.filled = 0;
         }
     }
+}
+
+/// Columns per block: the two blocks together near 128 KiB (within the second-level cache,
+/// with room for the trajectory's own numbers streaming past), at least 256 columns.
+fn default_block_columns(dim: usize) -> usize {
+    (16_384 / (2 * dim + 1).max(1)).clamp(256, 8_192)
 }
 
 /// [A | b] += Z [D; r]' for the first `cols` columns of the blocks.

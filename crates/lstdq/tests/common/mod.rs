@@ -80,4 +80,5 @@ pub fn random_adv(seed: u64, p: usize, m: usize, t: usize) -> OwnedAdv {
 }
 
 /// The comparison helpers shared by every test suite of the workspace.
+#[allow(unused_imports)] // Not every suite uses both.
 pub use off_nac_tests::{mat_vec, rel_diff};

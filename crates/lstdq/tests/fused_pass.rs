@@ -1,0 +1,145 @@
+//! The builder's one pass over each trajectory: it screens the values while it writes the
+//! blocks, undoes a refused trajectory even after some of its blocks were multiplied, and
+//! leaves the exact checks to decide for values near overflow.
+
+mod common;
+
+use common::{random_adv, random_q, rel_diff};
+use lstdq::{
+    AdvantageTrajectory, EpisodeEnd, LstdError, LstdParams, QTrajectory, StatisticsBuilder,
+};
+
+fn params() -> LstdParams {
+    LstdParams::new(0.95, 0.8, 1e-3).unwrap()
+}
+
+/// A trajectory three blocks long whose last reward is NaN: its first blocks were multiplied
+/// before the bad value was read, yet the builder ends as if it had never been offered, to the
+/// bit. The trajectory before it fills exactly one block, so the accepted trajectories take
+/// the same arithmetic path in both builders.
+#[test]
+fn a_refused_long_trajectory_is_undone_after_its_blocks_were_multiplied() {
+    let q = 3;
+    let good = random_q(5, q, 300);
+    let long = random_q(6, q, 1000);
+    let mut bad_rewards = long.rewards.clone();
+    *bad_rewards.last_mut().unwrap() = f64::NAN;
+    let good_traj = QTrajectory::new(q, &good.features, &good.rewards, EpisodeEnd::Truncated)
+        .with_rho(&good.rho);
+    let bad_traj = QTrajectory::new(q, &long.features, &bad_rewards, EpisodeEnd::Truncated)
+        .with_rho(&long.rho);
+
+    let mut offered = StatisticsBuilder::new(q, params()).with_block_columns(300);
+    let mut never = StatisticsBuilder::new(q, params()).with_block_columns(300);
+    offered.add(&good_traj).unwrap();
+    never.add(&good_traj).unwrap();
+    let err = offered.add(&bad_traj).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            LstdError::NonFinite {
+                trajectory: 1,
+                step: 999,
+                what: "reward",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    offered.add(&good_traj).unwrap();
+    never.add(&good_traj).unwrap();
+    assert_eq!(offered.finish(), never.finish());
+}
+
+/// The same for LSTD-Q(lambda), with the bad value in the features: an infinite advantage
+/// feature in the second block. The block the refused trajectory shared with the one before it
+/// was multiplied in two parts, so the statistics agree up to the order of summation: to 1e-13
+/// relative (sums of about 1000 products of numbers below 1 in magnitude; rounding gives about
+/// 1e-16 per term).
+#[test]
+fn a_refused_advantage_trajectory_is_undone() {
+    let (p, m) = (2, 3);
+    let good = random_adv(7, p, m, 40);
+    let long = random_adv(8, p, m, 700);
+    let mut bad_adv = long.adv.clone();
+    bad_adv[450 * m + 1] = f64::INFINITY;
+    let good_traj = AdvantageTrajectory::new(
+        p,
+        &good.psi,
+        m,
+        &good.adv,
+        &good.rewards,
+        EpisodeEnd::Terminal,
+    )
+    .with_rho(&good.rho);
+    let bad_traj = AdvantageTrajectory::new(
+        p,
+        &long.psi,
+        m,
+        &bad_adv,
+        &long.rewards,
+        EpisodeEnd::Terminal,
+    )
+    .with_rho(&long.rho);
+    let mut offered = StatisticsBuilder::new(p + m, params()).with_block_columns(256);
+    let mut never = StatisticsBuilder::new(p + m, params()).with_block_columns(256);
+    offered.add_advantage(&good_traj).unwrap();
+    never.add_advantage(&good_traj).unwrap();
+    let err = offered.add_advantage(&bad_traj).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            LstdError::NonFinite {
+                trajectory: 1,
+                step: 450,
+                what: "advantage feature",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    offered.add_advantage(&good_traj).unwrap();
+    never.add_advantage(&good_traj).unwrap();
+    let (o, n) = (offered.finish(), never.finish());
+    assert_eq!(o.trajectories(), 2);
+    assert_eq!(o.samples(), n.samples());
+    let flat = |s: &lstdq::Statistics| -> Vec<f64> {
+        let q = s.dim();
+        (0..q)
+            .flat_map(|j| (0..q).map(move |i| (i, j)))
+            .map(|(i, j)| s.a()[(i, j)])
+            .chain(s.b().iter().copied())
+            .collect()
+    };
+    let diff = rel_diff(&flat(&o), &flat(&n));
+    assert!(diff < 1e-13, "relative difference {diff:e}");
+}
+
+/// Features of size 2^500 (about 3e150): the screen's bound (about 1e300 times the trajectory's
+/// length) fails, the exact bound (below the largest finite number) passes, so the trajectory
+/// is accumulated after the exact checks. A is bilinear and b linear in the features, and
+/// scaling by a power of two commutes with rounding, so the statistics must be exactly 2^1000
+/// and 2^500 times those of the unscaled trajectory.
+#[test]
+fn values_near_overflow_are_decided_by_the_exact_checks() {
+    let q = 2;
+    let t = 20;
+    let small = random_q(9, q, t);
+    let scale = 2f64.powi(500);
+    let big: Vec<f64> = small.features.iter().map(|v| v * scale).collect();
+    // rho = 1 and no restarts keep the exact bound small enough: |z| <= 20 |phi|.
+    let unscaled = QTrajectory::new(q, &small.features, &small.rewards, EpisodeEnd::Truncated);
+    let scaled = QTrajectory::new(q, &big, &small.rewards, EpisodeEnd::Truncated);
+    let mut b_small = StatisticsBuilder::new(q, params());
+    let mut b_big = StatisticsBuilder::new(q, params());
+    b_small.add(&unscaled).unwrap();
+    b_big.add(&scaled).unwrap();
+    let (s, l) = (b_small.finish(), b_big.finish());
+    assert_eq!(l.trajectories(), 1);
+    for i in 0..q {
+        for j in 0..q {
+            assert_eq!(l.a()[(i, j)], s.a()[(i, j)] * scale * scale, "A[{i},{j}]");
+        }
+        assert_eq!(l.b()[i], s.b()[i] * scale, "b[{i}]");
+    }
+}
