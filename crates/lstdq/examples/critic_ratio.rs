@@ -1,6 +1,7 @@
 //! The critic build + solve against the bare faer product, as the fastest of many alternating
 //! repetitions (the minimum is the figure least disturbed by other work on a shared machine).
-//! `cargo run --release -p lstdq --example critic_ratio -- [repetitions] [block columns]`.
+//! `cargo run --release -p lstdq --example critic_ratio -- [repetitions] [block columns] [q]`
+//! (block columns 0: the default; q: one dimension instead of 8, 32 and 64).
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
@@ -19,8 +20,12 @@ type Episode = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let reps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(30);
-    let cols: Option<usize> = args.get(2).and_then(|s| s.parse().ok());
-    for q in [8usize, 32, 64] {
+    let cols: Option<usize> = args.get(2).and_then(|s| s.parse().ok()).filter(|&c| c > 0);
+    let dims: Vec<usize> = match args.get(3).and_then(|s| s.parse().ok()) {
+        Some(q) => vec![q],
+        None => vec![8, 32, 64],
+    };
+    for q in dims {
         let (p, m) = (q / 2, q - q / 2);
         let mut rng = ChaCha8Rng::seed_from_u64(q as u64);
         let data: Vec<Episode> = (0..K)

@@ -212,18 +212,22 @@ impl StreamSource for ShapedQ<'_> {
     ) -> f64 {
         let q = self.0.dim;
         let now = &self.0.features[t * q..(t + 1) * q];
-        trace_into(z, previous, now, decay, c);
         let d = &mut d[..q];
         if t + 1 == self.len() && self.0.end == EpisodeEnd::Terminal {
+            trace_into(z, previous, now, decay, c);
             d.copy_from_slice(now);
-        } else {
-            let next = &self.0.features[(t + 1) * q..(t + 2) * q];
-            let scale = gamma * rho_at(self.0.rho, t + 1);
-            for ((o, a), b) in d.iter_mut().zip(now).zip(next) {
-                *o = a - scale * b;
-            }
+            return l1_norm(now);
         }
-        l1_norm(now)
+        let next = &self.0.features[(t + 1) * q..(t + 2) * q];
+        let scale = gamma * rho_at(self.0.rho, t + 1);
+        // One loop: the trace, the difference and the norm from one read.
+        let mut norm = 0.0;
+        for ((((zi, pi), di), a), b) in z.iter_mut().zip(previous).zip(d).zip(now).zip(next) {
+            *zi = decay * *pi + c * *a;
+            *di = a - scale * b;
+            norm += a.abs();
+        }
+        norm
     }
     fn tail_is_valid(&self) -> bool {
         let q = self.0.dim;
@@ -268,19 +272,30 @@ impl StreamSource for ShapedAdvantage<'_> {
         let adv = &self.0.advantage_features[t * m..(t + 1) * m];
         let (z_psi, z_adv) = z.split_at_mut(p);
         let (prev_psi, prev_adv) = previous.split_at(p);
-        trace_into(z_psi, prev_psi, psi, decay, c);
-        trace_into(z_adv, prev_adv, adv, decay, c);
         let (d_psi, d_rest) = d.split_at_mut(p);
-        d_rest[..m].copy_from_slice(adv);
+        let d_adv = &mut d_rest[..m];
+        let mut norm = 0.0;
         if t + 1 == self.len() && self.0.end == EpisodeEnd::Terminal {
+            trace_into(z_psi, prev_psi, psi, decay, c);
             d_psi.copy_from_slice(psi);
+            norm += l1_norm(psi);
         } else {
             let next = &self.0.state_features[(t + 1) * p..(t + 2) * p];
-            for ((o, a), b) in d_psi.iter_mut().zip(psi).zip(next) {
-                *o = a - gamma * b;
+            // One loop per part: the trace, the difference and the norm from one read.
+            for ((((zi, pi), di), a), b) in
+                z_psi.iter_mut().zip(prev_psi).zip(d_psi).zip(psi).zip(next)
+            {
+                *zi = decay * *pi + c * *a;
+                *di = a - gamma * b;
+                norm += a.abs();
             }
         }
-        l1_norm(psi) + l1_norm(adv)
+        for (((zi, pi), di), a) in z_adv.iter_mut().zip(prev_adv).zip(d_adv).zip(adv) {
+            *zi = decay * *pi + c * *a;
+            *di = *a;
+            norm += a.abs();
+        }
+        norm
     }
     fn tail_is_valid(&self) -> bool {
         let p = self.0.state_dim;
