@@ -264,7 +264,13 @@ pub(crate) fn context(
 /// Creates `out` and writes and removes a probe file in it, so that an unwritable output
 /// directory stops the command before any run is computed.
 fn check_writable(out: &Path) -> Result<()> {
-    let probe = out.join(".write-probe");
+    // Named by process, so that shards starting at once in one folder do not remove each
+    // other's probe.
+    let probe = out.join(format!(
+        ".write-probe-{}-{}",
+        store::host_name(),
+        std::process::id()
+    ));
     store::write_atomic(&probe, b"probe")
         .with_context(|| format!("the output directory {} is not writable", out.display()))?;
     std::fs::remove_file(&probe).with_context(|| format!("removing {}", probe.display()))?;
