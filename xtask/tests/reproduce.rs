@@ -1,24 +1,11 @@
 //! End to end: a tiny reproduction writes its files, resumes without recomputing or losing
 //! anything, and gives the same results with one job or two.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
-/// The binary, outside any Slurm array task the tests themselves may run in (whose variables
-/// would give it a share of the runs).
-fn binary() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
-    for name in [
-        "SLURM_ARRAY_TASK_ID",
-        "SLURM_ARRAY_TASK_MIN",
-        "SLURM_ARRAY_TASK_MAX",
-        "SLURM_ARRAY_TASK_STEP",
-        "SLURM_ARRAY_TASK_COUNT",
-    ] {
-        c.env_remove(name);
-    }
-    c
-}
+use std::path::Path;
+
+use common::binary;
 
 fn xtask(args: &[&str]) {
     let status = binary().args(args).status().expect("xtask runs");
@@ -26,20 +13,7 @@ fn xtask(args: &[&str]) {
 }
 
 fn tiny(out: &Path, jobs: &str, extra: &[&str]) {
-    let mut args = vec![
-        "reproduce",
-        "table1",
-        "--runs",
-        "2",
-        "--episodes",
-        "3",
-        "--seed",
-        "11",
-        "--jobs",
-        jobs,
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = common::tiny_args(out, &["--jobs", jobs]);
     args.extend_from_slice(extra);
     xtask(&args);
 }

@@ -3,38 +3,17 @@
 //! task's variables and the first line says so, `--shard` overrides them, and an inconsistent
 //! set stops the command before any run. scripts/test-slurm.sh runs the same on a real Slurm.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
-const ARRAY_VARIABLES: [&str; 5] = [
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_MAX",
-    "SLURM_ARRAY_TASK_STEP",
-    "SLURM_ARRAY_TASK_COUNT",
-];
+use std::path::Path;
+use std::process::Output;
 
 /// A tiny reproduction (Table 1, 2 runs of 3 episodes) into `out` with exactly the Slurm
 /// variables `vars` (any others of the test's environment removed).
 fn in_task(out: &Path, vars: &[(&str, &str)], extra: &[&str]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
-    for name in ARRAY_VARIABLES.iter().chain(&["SLURM_CPUS_PER_TASK"]) {
-        c.env_remove(name);
-    }
+    let mut c = common::binary();
     c.envs(vars.iter().copied());
-    c.args([
-        "reproduce",
-        "table1",
-        "--runs",
-        "2",
-        "--episodes",
-        "3",
-        "--seed",
-        "11",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    c.args(extra);
+    c.args(common::tiny_args(out, extra));
     c.output().expect("xtask runs")
 }
 

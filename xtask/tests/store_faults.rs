@@ -3,44 +3,20 @@
 //! run and concurrent shards into one folder. Each case runs the real binary on a tiny
 //! reproduction (Table 1, 2 runs of 3 episodes).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-/// The binary, outside any Slurm array task the tests themselves may run in (whose variables
-/// would give it a share of the runs).
-fn binary() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
-    for name in [
-        "SLURM_ARRAY_TASK_ID",
-        "SLURM_ARRAY_TASK_MIN",
-        "SLURM_ARRAY_TASK_MAX",
-        "SLURM_ARRAY_TASK_STEP",
-        "SLURM_ARRAY_TASK_COUNT",
-    ] {
-        c.env_remove(name);
-    }
-    c
-}
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+use common::binary;
 
 fn xtask(args: &[&str]) -> Output {
     binary().args(args).output().expect("xtask runs")
 }
 
+/// The tiny reproduction on two jobs.
 fn tiny_args<'a>(out: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "reproduce",
-        "table1",
-        "--runs",
-        "2",
-        "--episodes",
-        "3",
-        "--seed",
-        "11",
-        "--jobs",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = common::tiny_args(out, &["--jobs", "2"]);
     args.extend_from_slice(extra);
     args
 }
