@@ -9,6 +9,7 @@ use rand::{Rng, RngCore};
 use crate::behaviour::draw_behaviour;
 use crate::collect::collect;
 use crate::estimate::Workspace;
+use crate::learner::{LearnerState, learner_state_accessors};
 use crate::{
     AllParameters, BlockSchedule, Environment, EpisodeRecord, Iteration, Learner,
     LearningConstants, NacError, NaturalGradient, Policy, SigmaSchedule, StartWeightRule,
@@ -28,18 +29,14 @@ use crate::{
 /// [`OffNac::with_start_weight_rule`] and [`OffNac::with_block_schedule`] (the hierarchical
 /// off-NAC of section 3.2 is a block schedule over tree layers).
 pub struct OffNac<P: Policy> {
-    policy: P,
+    state: LearnerState<P>,
     config: ValidOffNacConfig,
-    theta: Vec<f64>,
     xi: Vec<f64>,
-    store: TrajectoryStore,
     sigma_schedule: Box<dyn SigmaSchedule + Send>,
     start_rule: Box<dyn StartWeightRule + Send>,
     blocks: Box<dyn BlockSchedule + Send>,
     workspace: Workspace,
     start_weights: Vec<f64>,
-    episode: usize,
-    last_terminal: bool,
 }
 
 impl<P: Policy> OffNac<P> {
@@ -56,16 +53,12 @@ impl<P: Policy> OffNac<P> {
         );
         Ok(Self {
             xi: theta0.clone(),
-            theta: theta0,
-            store: TrajectoryStore::new(settings.capacity),
             sigma_schedule: Box::new(settings.exploration),
             start_rule: Box::new(settings.start_weights),
             blocks: Box::new(AllParameters),
             workspace,
             start_weights: Vec::new(),
-            episode: 0,
-            last_terminal: false,
-            policy,
+            state: LearnerState::new(policy, theta0, settings.capacity),
             config,
         })
     }
@@ -96,17 +89,17 @@ impl<P: Policy> OffNac<P> {
     /// Stores a trajectory collected elsewhere (see [`Trajectory::from_recorded`]) as D^1;
     /// its start weights are set by the learner's rule.
     pub fn push_trajectory(&mut self, mut trajectory: Trajectory) -> Result<(), NacError> {
-        trajectory.check_fits(&self.policy)?;
+        trajectory.check_fits(&self.state.policy)?;
         self.set_start_weights(&mut trajectory)?;
-        self.store.push(trajectory);
+        self.state.store.push(trajectory);
         Ok(())
     }
 
     /// The natural gradient at the current theta for the coordinates `block` from every
     /// stored trajectory (lines 14-30), without changing theta.
     pub fn natural_gradient(&mut self, block: Range<usize>) -> Result<NaturalGradient, NacError> {
-        check_block(&block, self.policy.parameter_dim())?;
-        self.estimate(block, self.episode, 0)
+        check_block(&block, self.state.policy.parameter_dim())?;
+        self.estimate(block, self.state.episode, 0)
     }
 
     fn next_block(
@@ -115,7 +108,7 @@ impl<P: Policy> OffNac<P> {
         iteration: usize,
         rng: &mut dyn RngCore,
     ) -> Result<Range<usize>, NacError> {
-        let n = self.policy.parameter_dim();
+        let n = self.state.policy.parameter_dim();
         let block = self.blocks.block(episode, iteration, n, rng);
         check_block(&block, n)?;
         Ok(block)
@@ -128,10 +121,10 @@ impl<P: Policy> OffNac<P> {
         iteration: usize,
     ) -> Result<NaturalGradient, NacError> {
         self.workspace.estimate(
-            &self.policy,
-            &self.theta,
+            &self.state.policy,
+            &self.state.theta,
             block,
-            &self.store,
+            &self.state.store,
             episode,
             iteration,
         )
@@ -145,7 +138,7 @@ impl<P: Policy> OffNac<P> {
         iteration: usize,
     ) -> Result<f64, NacError> {
         let factor = self.config.get().constants.step_size.factor(gradient);
-        apply_step(&mut self.theta, gradient, factor, episode, iteration)?;
+        apply_step(&mut self.state.theta, gradient, factor, episode, iteration)?;
         Ok(factor)
     }
 
@@ -182,41 +175,35 @@ impl<P: Policy> Learner for OffNac<P> {
         E: Environment<Observation = P::Observation>,
         R: Rng,
     {
-        let l = self.episode;
+        let l = self.state.episode;
         let clock = Instant::now();
         // Line 3: Xi_l ~ N(theta_l, sigma_l^2 I).
         let sigma = self.sigma_schedule.sigma(l);
         if !(sigma.is_finite() && sigma >= 0.0) {
             return Err(NacError::InvalidSigma { episode: l, sigma });
         }
-        draw_behaviour(&self.theta, sigma, rng, &mut self.xi)?;
+        draw_behaviour(&self.state.theta, sigma, rng, &mut self.xi)?;
         // Lines 4-8: generate the trajectory, reusing the buffers of the one dismissed last.
-        let mut trajectory = self.store.take_spare().unwrap_or_else(|| {
-            Trajectory::empty(
-                self.policy.encoding_dim(),
-                self.policy.value_dim(),
-                self.policy.parameter_dim(),
-            )
-        });
+        let mut trajectory = self.state.next_trajectory();
         collect(
-            &self.policy,
+            &self.state.policy,
             env,
             &self.xi,
             sigma,
             self.config.get().constants.max_steps,
             l,
-            self.last_terminal,
+            self.state.last_terminal,
             rng,
             &mut trajectory,
         )?;
         // Line 9: start weights.
         self.set_start_weights(&mut trajectory)?;
-        self.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
+        self.state.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
         let mut record = EpisodeRecord {
             episode: l,
             steps: trajectory.len(),
             started_fresh: trajectory.started_fresh(),
-            terminal: self.last_terminal,
+            terminal: self.state.last_terminal,
             total_reward: trajectory.total_reward(),
             collisions: trajectory.collisions(),
             successes: trajectory.successes(),
@@ -228,9 +215,9 @@ impl<P: Policy> Learner for OffNac<P> {
             collect_time: clock.elapsed(),
         };
         // Lines 2 and 10: store as D^1, dismissing the oldest.
-        self.store.push(trajectory);
-        self.episode += 1;
-        record.stored_trajectories = self.store.len();
+        self.state.store.push(trajectory);
+        self.state.episode += 1;
+        record.stored_trajectories = self.state.store.len();
 
         // Lines 11-32.
         let settings = self.config.get();
@@ -254,34 +241,14 @@ impl<P: Policy> Learner for OffNac<P> {
                 record.iterations.push(outcome);
             }
         }
-        record.theta = self.theta.clone();
+        record.theta = self.state.theta.clone();
         Ok(record)
     }
 
-    fn theta(&self) -> &[f64] {
-        &self.theta
-    }
-
-    fn set_theta(&mut self, theta: &[f64]) -> Result<(), NacError> {
-        check_theta(&self.policy, theta)?;
-        self.theta.copy_from_slice(theta);
-        Ok(())
-    }
-
-    fn policy(&self) -> &P {
-        &self.policy
-    }
-
-    fn store(&self) -> &TrajectoryStore {
-        &self.store
-    }
+    learner_state_accessors!();
 
     fn constants(&self) -> &LearningConstants {
         &self.config.get().constants
-    }
-
-    fn episode(&self) -> usize {
-        self.episode
     }
 }
 

@@ -8,10 +8,11 @@ use rand::Rng;
 
 use crate::collect::collect;
 use crate::estimate::{euclidean_norm, fisher_quadratic, scaled_solve};
+use crate::learner::{LearnerState, learner_state_accessors};
 use crate::off_nac::{apply_step, check_theta};
 use crate::{
     Environment, EpisodeRecord, Iteration, Learner, LearningConstants, NacError, NaturalGradient,
-    Policy, SATURATION, Trajectory, TrajectoryStore, ValidOnNacConfig,
+    Policy, SATURATION, TrajectoryStore, ValidOnNacConfig,
 };
 
 /// On-NAC: LSTD-Q(lambda) on samples of the current policy only, one update per episode.
@@ -23,19 +24,15 @@ use crate::{
 /// high variance); beta > 0 reuses old statistics computed under old policies (biased).
 /// Its [`Learner::store`] holds the last episode's trajectory only.
 pub struct OnNac<P: Policy> {
-    policy: P,
+    state: LearnerState<P>,
     config: ValidOnNacConfig,
-    theta: Vec<f64>,
     builder: StatisticsBuilder,
     statistics: Option<Statistics>,
-    store: TrajectoryStore,
     features: Vec<f64>,
     log_pi: Vec<f64>,
     ones: Vec<f64>,
     /// The forgetful number of samples in the statistics, N <- beta N + T.
     samples: f64,
-    episode: usize,
-    last_terminal: bool,
 }
 
 impl<P: Policy> OnNac<P> {
@@ -46,16 +43,12 @@ impl<P: Policy> OnNac<P> {
         Ok(Self {
             builder: StatisticsBuilder::new(q, config.lstd_params())
                 .map_err(|source| NacError::CriticSetup { dim: q, source })?,
-            store: TrajectoryStore::new(1),
             statistics: None,
             features: Vec::new(),
             log_pi: Vec::new(),
             ones: Vec::new(),
             samples: 0.0,
-            episode: 0,
-            last_terminal: false,
-            theta: theta0,
-            policy,
+            state: LearnerState::new(policy, theta0, 1),
             config,
         })
     }
@@ -69,17 +62,18 @@ impl<P: Policy> OnNac<P> {
     fn solve_newest(&mut self) -> Result<NaturalGradient, LstdError> {
         let settings = self.config.get();
         let trajectory = self
+            .state
             .store
             .get(1)
             .expect("the episode's trajectory was stored before the critic runs");
         let t_len = trajectory.len();
         let clock = Instant::now();
-        let n = self.policy.parameter_dim();
-        let p = self.policy.value_dim();
+        let n = self.state.policy.parameter_dim();
+        let p = self.state.policy.value_dim();
         self.features.resize(t_len * n, 0.0);
         self.log_pi.resize(t_len, 0.0);
-        self.policy.compatible_features_batch(
-            &self.theta,
+        self.state.policy.compatible_features_batch(
+            &self.state.theta,
             trajectory.encodings(),
             trajectory.actions(),
             0..n,
@@ -156,35 +150,29 @@ impl<P: Policy> Learner for OnNac<P> {
         E: Environment<Observation = P::Observation>,
         R: Rng,
     {
-        let l = self.episode;
+        let l = self.state.episode;
         let clock = Instant::now();
-        let mut trajectory = self.store.take_spare().unwrap_or_else(|| {
-            Trajectory::empty(
-                self.policy.encoding_dim(),
-                self.policy.value_dim(),
-                self.policy.parameter_dim(),
-            )
-        });
+        let mut trajectory = self.state.next_trajectory();
         collect(
-            &self.policy,
+            &self.state.policy,
             env,
-            &self.theta,
+            &self.state.theta,
             0.0,
             self.config.get().constants.max_steps,
             l,
-            self.last_terminal,
+            self.state.last_terminal,
             rng,
             &mut trajectory,
         )?;
         trajectory.start_weights.fill(0.0);
         trajectory.start_weights[0] = 1.0;
-        self.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
+        self.state.last_terminal = trajectory.end() == EpisodeEnd::Terminal;
         let collect_time = clock.elapsed();
         let mut record = EpisodeRecord {
             episode: l,
             steps: trajectory.len(),
             started_fresh: trajectory.started_fresh(),
-            terminal: self.last_terminal,
+            terminal: self.state.last_terminal,
             total_reward: trajectory.total_reward(),
             collisions: trajectory.collisions(),
             successes: trajectory.successes(),
@@ -195,51 +183,31 @@ impl<P: Policy> Learner for OnNac<P> {
             stored_trajectories: 1,
             collect_time,
         };
-        self.store.push(trajectory);
-        self.episode += 1;
+        self.state.store.push(trajectory);
+        self.state.episode += 1;
 
         let iteration = match self.solve_newest() {
             Ok(gradient) => {
                 let step_factor = self.config.get().constants.step_size.factor(&gradient);
-                apply_step(&mut self.theta, &gradient, step_factor, l, 0)?;
+                apply_step(&mut self.state.theta, &gradient, step_factor, l, 0)?;
                 Iteration::Stepped {
                     gradient,
                     step_factor,
                 }
             }
             Err(error) => Iteration::Held {
-                block: 0..self.policy.parameter_dim(),
+                block: 0..self.state.policy.parameter_dim(),
                 failure: error.into(),
             },
         };
         record.iterations.push(iteration);
-        record.theta = self.theta.clone();
+        record.theta = self.state.theta.clone();
         Ok(record)
     }
 
-    fn theta(&self) -> &[f64] {
-        &self.theta
-    }
-
-    fn set_theta(&mut self, theta: &[f64]) -> Result<(), NacError> {
-        check_theta(&self.policy, theta)?;
-        self.theta.copy_from_slice(theta);
-        Ok(())
-    }
-
-    fn policy(&self) -> &P {
-        &self.policy
-    }
-
-    fn store(&self) -> &TrajectoryStore {
-        &self.store
-    }
+    learner_state_accessors!();
 
     fn constants(&self) -> &LearningConstants {
         &self.config.get().constants
-    }
-
-    fn episode(&self) -> usize {
-        self.episode
     }
 }
