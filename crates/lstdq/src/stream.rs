@@ -32,14 +32,28 @@ pub(crate) const SCREEN_LIMIT: f64 = 1e300;
 /// A trajectory whose lengths are consistent, read by the fused pass. The values are not yet
 /// checked: the pass screens them.
 pub(crate) trait StreamSource {
+    /// The rewards, rho and start weights g of the trajectory (both views hold them alike).
+    fn weights(&self) -> Weights<'_>;
     /// Number of transitions T.
-    fn len(&self) -> usize;
+    #[inline]
+    fn len(&self) -> usize {
+        self.weights().rewards.len()
+    }
     /// rho_t for t < T.
-    fn rho(&self, t: usize) -> f64;
+    #[inline]
+    fn rho(&self, t: usize) -> f64 {
+        rho_at(self.weights().rho, t)
+    }
     /// g_t for t < T.
-    fn start_weight(&self, t: usize) -> f64;
+    #[inline]
+    fn start_weight(&self, t: usize) -> f64 {
+        start_weight_at(self.weights().start_weights, t)
+    }
     /// r_{t+1}.
-    fn reward(&self, t: usize) -> f64;
+    #[inline]
+    fn reward(&self, t: usize) -> f64 {
+        self.weights().rewards[t]
+    }
     /// Writes z_t = `decay` z_{t-1} + c_t phi_t into `z` (from `previous` = z_{t-1}) and the
     /// difference of features of step t into `d` (its first q entries), with the same
     /// arithmetic as the reference recursion; returns |phi_t|_1.
@@ -55,6 +69,15 @@ pub(crate) trait StreamSource {
     ) -> f64;
     /// Whether the numbers no step reads as phi_t (phi_T, rho_T) are valid.
     fn tail_is_valid(&self) -> bool;
+}
+
+/// The per-step numbers besides the features: r_{t+1}, rho_t (all one when absent) and g_t
+/// (g_0 = 1 and the rest zero when absent).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Weights<'a> {
+    rewards: &'a [f64],
+    rho: Option<&'a [f64]>,
+    start_weights: Option<&'a [f64]>,
 }
 
 /// What the screen accumulates over one trajectory.
@@ -184,20 +207,13 @@ fn start_weight_at(g: Option<&[f64]>, t: usize) -> f64 {
 }
 
 impl StreamSource for ShapedQ<'_> {
-    fn len(&self) -> usize {
-        self.0.rewards.len()
-    }
     #[inline]
-    fn rho(&self, t: usize) -> f64 {
-        rho_at(self.0.rho, t)
-    }
-    #[inline]
-    fn start_weight(&self, t: usize) -> f64 {
-        start_weight_at(self.0.start_weights, t)
-    }
-    #[inline]
-    fn reward(&self, t: usize) -> f64 {
-        self.0.rewards[t]
+    fn weights(&self) -> Weights<'_> {
+        Weights {
+            rewards: self.0.rewards,
+            rho: self.0.rho,
+            start_weights: self.0.start_weights,
+        }
     }
     #[inline]
     fn write_step(
@@ -241,20 +257,13 @@ impl StreamSource for ShapedQ<'_> {
 }
 
 impl StreamSource for ShapedAdvantage<'_> {
-    fn len(&self) -> usize {
-        self.0.rewards.len()
-    }
     #[inline]
-    fn rho(&self, t: usize) -> f64 {
-        rho_at(self.0.rho, t)
-    }
-    #[inline]
-    fn start_weight(&self, t: usize) -> f64 {
-        start_weight_at(self.0.start_weights, t)
-    }
-    #[inline]
-    fn reward(&self, t: usize) -> f64 {
-        self.0.rewards[t]
+    fn weights(&self) -> Weights<'_> {
+        Weights {
+            rewards: self.0.rewards,
+            rho: self.0.rho,
+            start_weights: self.0.start_weights,
+        }
     }
     #[inline]
     fn write_step(

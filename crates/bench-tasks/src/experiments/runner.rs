@@ -100,40 +100,22 @@ where
     let (mut theta_rng, task_seed, mut rng, eval_seed, mut eval_rng) = derive_seeds(seed);
     let theta0 = initial_theta(settings.policy, settings.initial, &mut theta_rng);
     let mut env = CrankEnvironment::new(CrankTask::new(settings.task.clone(), task_seed)?);
-    let mut learn = |episodes_out: &mut Vec<EpisodeRecord>| -> Result<Vec<f64>, ExperimentError> {
-        match &settings.learner {
-            LearnerSettings::OffNac(c) => {
-                let mut learner = OffNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
-                if let Some((mu, sigma_h)) = &settings.release {
-                    let tree = HierarchicalCpgPolicy::new().tree();
-                    let release =
-                        LayerRelease::new(tree, c.initial_trajectories, mu.clone(), *sigma_h)?;
-                    learner = learner.with_block_schedule(Box::new(release));
-                }
-                drive(
-                    &mut learner,
-                    &mut env,
-                    &mut rng,
-                    episodes,
-                    on_episode,
-                    episodes_out,
-                )
+    let (records, theta) = match &settings.learner {
+        LearnerSettings::OffNac(c) => {
+            let mut learner = OffNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
+            if let Some((mu, sigma_h)) = &settings.release {
+                let tree = HierarchicalCpgPolicy::new().tree();
+                let release =
+                    LayerRelease::new(tree, c.initial_trajectories, mu.clone(), *sigma_h)?;
+                learner = learner.with_block_schedule(Box::new(release));
             }
-            LearnerSettings::OnNac(c) => {
-                let mut learner = OnNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
-                drive(
-                    &mut learner,
-                    &mut env,
-                    &mut rng,
-                    episodes,
-                    on_episode,
-                    episodes_out,
-                )
-            }
+            drive(&mut learner, &mut env, &mut rng, episodes, on_episode)?
+        }
+        LearnerSettings::OnNac(c) => {
+            let mut learner = OnNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
+            drive(&mut learner, &mut env, &mut rng, episodes, on_episode)?
         }
     };
-    let mut records = Vec::with_capacity(episodes);
-    let theta = learn(&mut records)?;
     let first_pass = records.iter().position(|r| r.successes > 0);
     let evaluation = evaluate(
         &policy,
@@ -154,24 +136,25 @@ where
     })
 }
 
-/// Runs `episodes` learning episodes of any learner; returns the final theta.
+/// Runs `episodes` learning episodes of any learner; returns their records and the final
+/// theta.
 fn drive<L, R>(
     learner: &mut L,
     env: &mut CrankEnvironment,
     rng: &mut R,
     episodes: usize,
     on_episode: &mut dyn FnMut(&EpisodeRecord),
-    out: &mut Vec<EpisodeRecord>,
-) -> Result<Vec<f64>, ExperimentError>
+) -> Result<(Vec<EpisodeRecord>, Vec<f64>), ExperimentError>
 where
     L: Learner,
     L::Policy: Policy<Observation = CpgObservation>,
     R: rand::Rng,
 {
+    let mut records = Vec::with_capacity(episodes);
     for _ in 0..episodes {
         let record = learner.run_episode(env, rng)?;
         on_episode(&record);
-        out.push(record);
+        records.push(record);
     }
-    Ok(learner.theta().to_vec())
+    Ok((records, learner.theta().to_vec()))
 }
