@@ -2,14 +2,16 @@
 //! training seeds, by successive halving over a declared grid; then run the chosen constants
 //! on held-out seeds.
 //!
-//! The grid is the same for every method (alpha of the Fisher-normalised step times delta per
-//! sample, on top of the `faithful` profile, with one damping eps given by `--damping`), and
-//! so is the schedule: round r runs every
+//! The grid is the same for every method (alpha of the Fisher-normalised step times its
+//! damping eps times delta per sample, on top of the `faithful` profile; `--alphas`,
+//! `--dampings` and `--deltas` choose sub-grids), and so is the schedule: round r runs every
 //! surviving candidate on the training runs 0..R_0 2^r (the runs of earlier rounds are reused),
 //! then keeps the better half. A candidate's rank is its number of successful runs, then its
 //! mean episode of the first pass (a run without a pass counts as the episode budget), then its
-//! place in the grid. Every method therefore spends exactly the same number of learning
-//! episodes.
+//! place in the grid. A run whose leaf coefficients Theta (or the flat policy's theta) ever
+//! exceed [`THETA_BOUND`] in absolute value counts as unsuccessful whatever its test: a policy
+//! whose coefficients run away has saturated, and the protocol asks for bounded ones. Every
+//! method therefore spends exactly the same number of learning episodes.
 //!
 //! Training runs draw their seeds from `TUNE_SEED_STREAM`, the held-out runs from the
 //! experiment's own stream (the seeds `reproduce` uses), so the choice never sees them. Runs
@@ -22,7 +24,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 use bench_tasks::experiments::{
-    Experiment, FAITHFUL_DAMPING, FigureRun, Method, MethodSettings, Profile, TUNE_SEED_STREAM,
+    Experiment, FigureRun, Method, MethodSettings, PolicyForm, Profile, TUNE_SEED_STREAM,
+    max_abs_leaf_coefficient,
 };
 use bench_tasks::statistics::{Bootstrap, Interval, interquartile_mean, mean, wilson};
 use nac::StepSize;
@@ -41,6 +44,13 @@ use crate::summary::git_revision;
 pub const GRID_ALPHAS: [f64; 3] = [0.1, 0.3, 1.0];
 /// The per-sample regularisers delta of the grid.
 pub const GRID_DELTAS: [f64; 3] = [1e-3, 1e-2, 1e-1];
+/// The dampings eps of the Fisher-normalised step. eps bounds the Euclidean step by
+/// alpha / sqrt(eps) where the store's Fisher information vanishes (a saturated policy):
+/// first tunings of Table 4 with eps = 1e-4 drove the tree's max |Theta| to 1e3-7e4 within 20
+/// episodes, with eps = 1e-2 and alpha <= 0.3 it stayed at 12-233.
+pub const GRID_DAMPINGS: [f64; 3] = [1e-4, 1e-2, 1e-1];
+/// The largest |Theta| a run may reach (over all its episodes) and still count as successful.
+pub const THETA_BOUND: f64 = 1e3;
 
 /// Arguments of `cargo xtask tune`.
 #[derive(clap::Args, Clone, Debug)]
@@ -76,10 +86,68 @@ pub struct TuneArgs {
     /// Run only share I of N of each round's runs.
     #[arg(long)]
     shard: Option<Shard>,
-    /// The damping eps of the Fisher-normalised step, the same for the whole grid (default:
-    /// the faithful profile's).
-    #[arg(long, default_value_t = FAITHFUL_DAMPING)]
-    damping: f64,
+    /// The grid's alphas (comma-separated; default: `GRID_ALPHAS`).
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    alphas: Vec<f64>,
+    /// The grid's dampings eps (comma-separated; default: `GRID_DAMPINGS`).
+    #[arg(long, visible_alias = "damping", value_delimiter = ',', num_args = 1..)]
+    dampings: Vec<f64>,
+    /// The grid's deltas per sample (comma-separated; default: `GRID_DELTAS`).
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    deltas: Vec<f64>,
+}
+
+/// The axes of a grid: every alpha with every damping with every delta.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Axes {
+    /// alpha of the Fisher-normalised step.
+    pub alphas: Vec<f64>,
+    /// eps, the damping of the step.
+    pub dampings: Vec<f64>,
+    /// delta per sample.
+    pub deltas: Vec<f64>,
+}
+
+impl Axes {
+    /// The declared grid: [`GRID_ALPHAS`] x [`GRID_DAMPINGS`] x [`GRID_DELTAS`].
+    pub fn declared() -> Axes {
+        Axes {
+            alphas: GRID_ALPHAS.to_vec(),
+            dampings: GRID_DAMPINGS.to_vec(),
+            deltas: GRID_DELTAS.to_vec(),
+        }
+    }
+
+    /// The command line's axes, each defaulting to the declared one; every value must be
+    /// finite and positive (alpha, delta) or non-negative (eps), and appear once.
+    fn from_args(args: &TuneArgs) -> Result<Axes> {
+        let declared = Axes::declared();
+        let pick = |given: &[f64], default: Vec<f64>, what: &str, zero_ok: bool| {
+            let values = if given.is_empty() {
+                default
+            } else {
+                given.to_vec()
+            };
+            for (i, &v) in values.iter().enumerate() {
+                let ok = v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0));
+                if !ok {
+                    bail!(
+                        "--{what}: {v} is not a finite {} number",
+                        if zero_ok { "non-negative" } else { "positive" }
+                    );
+                }
+                if values[..i].contains(&v) {
+                    bail!("--{what}: {v} is given twice");
+                }
+            }
+            Ok(values)
+        };
+        Ok(Axes {
+            alphas: pick(&args.alphas, declared.alphas, "alphas", false)?,
+            dampings: pick(&args.dampings, declared.dampings, "dampings", true)?,
+            deltas: pick(&args.deltas, declared.deltas, "deltas", false)?,
+        })
+    }
 }
 
 fn parse_experiment(name: &str) -> Result<Experiment> {
@@ -94,23 +162,27 @@ pub struct Candidate {
     pub alpha: f64,
     /// delta per sample.
     pub delta: f64,
-    /// eps, the damping of the step (fixed over the grid).
+    /// eps, the damping of the step.
     pub damping: f64,
 }
 
 impl Candidate {
-    /// The grid with damping `damping`, in its declared order (the last tie-breaker).
-    pub fn grid(damping: f64) -> Vec<Candidate> {
-        GRID_ALPHAS
-            .iter()
-            .flat_map(|&alpha| {
-                GRID_DELTAS.iter().map(move |&delta| Candidate {
-                    alpha,
-                    delta,
-                    damping,
-                })
-            })
-            .collect()
+    /// The grid of `axes`, in its declared order (the last tie-breaker): alpha outermost,
+    /// then eps, then delta.
+    pub fn grid(axes: &Axes) -> Vec<Candidate> {
+        let mut grid = Vec::new();
+        for &alpha in &axes.alphas {
+            for &damping in &axes.dampings {
+                for &delta in &axes.deltas {
+                    grid.push(Candidate {
+                        alpha,
+                        delta,
+                        damping,
+                    });
+                }
+            }
+        }
+        grid
     }
 
     /// The run directory's name of `method` at this point.
@@ -144,8 +216,13 @@ pub struct Score {
     pub candidate: Candidate,
     /// Training runs.
     pub runs: usize,
-    /// Successful runs.
+    /// Successful runs whose coefficients stayed within [`THETA_BOUND`].
     pub successes: usize,
+    /// Runs whose coefficients exceeded [`THETA_BOUND`] (counted unsuccessful).
+    pub runaway: usize,
+    /// The largest |Theta| (tree) or |theta| (flat 32) over every run and episode; `None`
+    /// for the 4-parameter policy, which has no leaf coefficients.
+    pub max_theta: Option<f64>,
     /// Mean first-pass episode, a run without a pass counted as the episode budget.
     pub mean_first_pass: f64,
     /// Whether it goes on to the next round (or, in the last round, is the choice).
@@ -178,6 +255,10 @@ pub struct HeldOut {
     pub mean_first_pass: Option<Interval>,
     /// The same for the interquartile mean.
     pub iqm_first_pass: Option<Interval>,
+    /// Runs whose coefficients exceeded [`THETA_BOUND`] (their test counts as it came out).
+    pub runaway: usize,
+    /// The largest |Theta| over every run and episode (`None`: the 4-parameter policy).
+    pub max_theta: Option<f64>,
 }
 
 /// The record of a tuning of one method.
@@ -200,6 +281,8 @@ pub struct TuneRecord {
     pub experiment: Experiment,
     /// The profile the grid modifies.
     pub profile: Profile,
+    /// The grid's axes.
+    pub axes: Axes,
     /// The declared grid.
     pub grid: Vec<Candidate>,
     /// Training runs per candidate in round 0.
@@ -235,9 +318,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     if first_runs == 0 || rounds == 0 || episodes == 0 {
         bail!("--runs, --rounds and --episodes must be at least 1");
     }
-    if !(args.damping.is_finite() && args.damping >= 0.0) {
-        bail!("--damping must be finite and >= 0");
-    }
+    let axes = Axes::from_args(args)?;
     let ctx = crate::context(
         &args.out.join("tune"),
         args.seed,
@@ -247,7 +328,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         false,
     )?;
     let out = ctx.out.clone();
-    let grid = Candidate::grid(args.damping);
+    let grid = Candidate::grid(&axes);
     let methods: Vec<Method> = experiment.entries().iter().map(|e| e.method).collect();
     let mut tunings: Vec<MethodTuning> = methods
         .iter()
@@ -349,7 +430,8 @@ pub fn run(args: &TuneArgs) -> Result<()> {
             for tuning in &mut tunings {
                 if let Some(c) = tuning.choice {
                     let runs = load_runs(&out, name, &c.name(tuning.method))?;
-                    tuning.held_out = held_out_summary(&runs, args.seed)?;
+                    let policy = c.settings(tuning.method).policy;
+                    tuning.held_out = held_out_summary(&runs, policy, args.seed)?;
                 }
             }
         }
@@ -364,6 +446,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     let record = TuneRecord {
         experiment,
         profile: Profile::Faithful,
+        axes,
         grid,
         first_round_runs: first_runs,
         rounds,
@@ -427,22 +510,53 @@ fn score_round(
         if records.len() < runs {
             return Ok(None);
         }
-        scores.push(score(*candidate, &records, episodes));
+        scores.push(score(*candidate, method, &records, episodes));
     }
     rank(&mut scores);
     Ok(Some(scores))
 }
 
-/// A candidate's score over its runs.
-pub fn score(candidate: Candidate, runs: &[RunRecord], episodes: usize) -> Score {
+/// The largest leaf coefficient of a run over all its episodes (`None`: no leaves); a
+/// non-finite parameter makes it infinite.
+fn run_max_theta(policy: PolicyForm, run: &RunRecord) -> Option<f64> {
+    run.outcome
+        .episodes
+        .iter()
+        .filter_map(|e| {
+            let m = max_abs_leaf_coefficient(policy, &e.theta)?;
+            Some(if e.theta.iter().all(|v| v.is_finite()) {
+                m
+            } else {
+                f64::INFINITY
+            })
+        })
+        .reduce(f64::max)
+}
+
+/// Whether a run's largest coefficient stays within [`THETA_BOUND`] (NaN compares false).
+/// No leaves (`None`): bounded.
+fn bounded(largest: Option<f64>) -> bool {
+    largest.is_none_or(|m| m <= THETA_BOUND)
+}
+
+/// A candidate's score over its runs of `method`.
+pub fn score(candidate: Candidate, method: Method, runs: &[RunRecord], episodes: usize) -> Score {
+    let policy = candidate.settings(method).policy;
     let first: Vec<f64> = runs
         .iter()
         .map(|r| r.outcome.first_pass.unwrap_or(episodes) as f64)
         .collect();
+    let largest: Vec<Option<f64>> = runs.iter().map(|r| run_max_theta(policy, r)).collect();
     Score {
         candidate,
         runs: runs.len(),
-        successes: runs.iter().filter(|r| r.outcome.success).count(),
+        successes: runs
+            .iter()
+            .zip(&largest)
+            .filter(|(r, m)| r.outcome.success && bounded(**m))
+            .count(),
+        runaway: largest.iter().filter(|m| !bounded(**m)).count(),
+        max_theta: largest.iter().flatten().copied().reduce(f64::max),
         mean_first_pass: mean(&first),
         kept: false,
     }
@@ -458,7 +572,7 @@ pub fn rank(scores: &mut [Score]) {
     });
 }
 
-fn held_out_summary(runs: &[RunRecord], seed: u64) -> Result<Option<HeldOut>> {
+fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result<Option<HeldOut>> {
     if runs.is_empty() {
         return Ok(None);
     }
@@ -484,38 +598,50 @@ fn held_out_summary(runs: &[RunRecord], seed: u64) -> Result<Option<HeldOut>> {
         runs_with_a_pass: first.len(),
         mean_first_pass,
         iqm_first_pass,
+        runaway: runs
+            .iter()
+            .filter(|r| !bounded(run_max_theta(policy, r)))
+            .count(),
+        max_theta: runs
+            .iter()
+            .filter_map(|r| run_max_theta(policy, r))
+            .reduce(f64::max),
     }))
 }
 
 fn markdown(record: &TuneRecord) -> String {
     let mut s = format!(
-        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} (Fisher-normalised step, damping eps = {}) x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per run: {} learning episodes per method. Master seed {}, git revision `{}`.\n",
+        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} (Fisher-normalised step) x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per run: {} learning episodes per method. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
         record.experiment.name(),
         record.profile.name(),
-        GRID_ALPHAS,
-        record.grid.first().map_or(FAITHFUL_DAMPING, |c| c.damping),
-        GRID_DELTAS,
+        record.axes.alphas,
+        record.axes.dampings,
+        record.axes.deltas,
         record.first_round_runs,
         record.rounds,
         record.episodes,
         record.budget_episodes,
+        THETA_BOUND,
         record.master_seed,
         record.git_revision,
     );
     for m in &record.methods {
         s += &format!(
-            "\n## {}\n\n| round | alpha | delta | runs | successes | mean first pass | kept |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+            "\n## {}\n\n| round | alpha | eps | delta | runs | successes | runaway | max \\|Theta\\| | mean first pass | kept |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
             m.method.name()
         );
         for round in &m.rounds {
             for sc in &round.scores {
                 s += &format!(
-                    "| {} | {} | {} | {} | {} | {:.1} | {} |\n",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} |\n",
                     round.round,
                     sc.candidate.alpha,
+                    sc.candidate.damping,
                     sc.candidate.delta,
                     sc.runs,
                     sc.successes,
+                    sc.runaway,
+                    sc.max_theta.map_or("-".to_string(), |m| format!("{m:.3e}")),
                     sc.mean_first_pass,
                     if sc.kept { "yes" } else { "" }
                 );
@@ -529,8 +655,9 @@ fn markdown(record: &TuneRecord) -> String {
                     })
                 };
                 s += &format!(
-                    "\nChosen: alpha = {}, delta = {}. Held out: {}/{} successful (Wilson 95 % [{:.2}, {:.2}]), {} with a pass; first pass mean {}, IQM {} (bootstrap 95 %).\n",
+                    "\nChosen: alpha = {}, eps = {}, delta = {}. Held out: {}/{} successful (Wilson 95 % [{:.2}, {:.2}]), {} with a pass; first pass mean {}, IQM {} (bootstrap 95 %); {} runaway runs, max |Theta| {}.\n",
                     c.alpha,
+                    c.damping,
                     c.delta,
                     h.successes,
                     h.runs,
@@ -539,10 +666,15 @@ fn markdown(record: &TuneRecord) -> String {
                     h.runs_with_a_pass,
                     fmt(&h.mean_first_pass),
                     fmt(&h.iqm_first_pass),
+                    h.runaway,
+                    h.max_theta.map_or("-".to_string(), |m| format!("{m:.3e}")),
                 );
             }
             (Some(c), None) => {
-                s += &format!("\nChosen: alpha = {}, delta = {}.\n", c.alpha, c.delta);
+                s += &format!(
+                    "\nChosen: alpha = {}, eps = {}, delta = {}.\n",
+                    c.alpha, c.damping, c.delta
+                );
             }
             (None, _) => s += "\nNo choice yet: a round is incomplete.\n",
         }
@@ -568,8 +700,133 @@ mod tests {
             },
             runs: 4,
             successes,
+            runaway: 0,
+            max_theta: None,
             mean_first_pass,
             kept: false,
+        }
+    }
+
+    /// A run of `method` whose episodes end at the given thetas.
+    fn run(
+        method: Method,
+        success: bool,
+        first_pass: Option<usize>,
+        thetas: &[Vec<f64>],
+    ) -> RunRecord {
+        let episodes = thetas
+            .iter()
+            .enumerate()
+            .map(|(i, theta)| nac::EpisodeRecord {
+                episode: i,
+                steps: 10,
+                started_fresh: true,
+                terminal: false,
+                total_reward: 0.0,
+                collisions: 0,
+                successes: 0,
+                sigma: 0.0,
+                behaviour_theta: theta.clone(),
+                theta: theta.clone(),
+                iterations: Vec::new(),
+                stored_trajectories: 1,
+                collect_time: std::time::Duration::ZERO,
+            })
+            .collect();
+        RunRecord {
+            experiment: method.experiment().name().into(),
+            method: method.name().into(),
+            run: 0,
+            master_seed: 1,
+            seed: 1,
+            settings: serde_json::json!({}),
+            revision: "test".into(),
+            outcome: bench_tasks::experiments::RunOutcome {
+                theta0: thetas[0].clone(),
+                episodes,
+                first_pass,
+                evaluation: bench_tasks::learning::Evaluation {
+                    passes: if success { 2 } else { 0 },
+                    contact: !success,
+                    steps: 100,
+                },
+                success,
+            },
+        }
+    }
+
+    #[test]
+    fn a_run_whose_coefficients_run_away_is_not_a_success() {
+        let c = Candidate {
+            alpha: 0.3,
+            delta: 1e-2,
+            damping: 1e-2,
+        };
+        let small = vec![1.0; 32];
+        let mut large = vec![1.0; 32];
+        large[7] = -2.0 * THETA_BOUND;
+        let mut nan = vec![1.0; 32];
+        nan[3] = f64::NAN;
+        // Flat 32: |theta| itself. The runaway happens in an early episode and is undone
+        // by the last one; it still counts.
+        let runs = vec![
+            run(
+                Method::Flat32,
+                true,
+                Some(3),
+                &[small.clone(), small.clone()],
+            ),
+            run(
+                Method::Flat32,
+                true,
+                Some(5),
+                &[large.clone(), small.clone()],
+            ),
+            run(Method::Flat32, true, Some(7), &[nan, small.clone()]),
+            run(Method::Flat32, false, None, std::slice::from_ref(&small)),
+        ];
+        let sc = score(c, Method::Flat32, &runs, 100);
+        assert_eq!(sc.successes, 1);
+        assert_eq!(sc.runaway, 2);
+        assert_eq!(sc.max_theta, Some(f64::INFINITY));
+        assert_eq!(sc.mean_first_pass, (3.0 + 5.0 + 7.0 + 100.0) / 4.0);
+        // The 4-parameter policy has no leaves: never a runaway, whatever theta is.
+        let flat4 = vec![
+            run(Method::OffNac, true, Some(3), &[vec![5e3; 4]]),
+            run(Method::OffNac, false, Some(9), &[vec![1.0; 4]]),
+        ];
+        let sc = score(c, Method::OffNac, &flat4, 100);
+        assert_eq!((sc.successes, sc.runaway, sc.max_theta), (1, 0, None));
+    }
+
+    #[test]
+    fn the_axes_default_to_the_declared_grid_and_refuse_bad_values() {
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            tune: TuneArgs,
+        }
+        let parse = |args: &[&str]| {
+            let mut all = vec!["tune", "table4"];
+            all.extend_from_slice(args);
+            Axes::from_args(&Cli::try_parse_from(all).unwrap().tune)
+        };
+        assert_eq!(parse(&[]).unwrap(), Axes::declared());
+        let axes = parse(&["--alphas", "0.1,0.3", "--damping", "0.01"]).unwrap();
+        assert_eq!(axes.alphas, vec![0.1, 0.3]);
+        assert_eq!(axes.dampings, vec![0.01]);
+        assert_eq!(axes.deltas, GRID_DELTAS.to_vec());
+        assert_eq!(Candidate::grid(&axes).len(), 2 * GRID_DELTAS.len());
+        assert!(parse(&["--dampings", "0"]).is_ok());
+        for bad in [
+            &["--alphas", "0"][..],
+            &["--deltas=-1e-2"],
+            &["--dampings=-1"],
+            &["--alphas", "inf"],
+            &["--alphas", "0.1,0.1"],
+        ] {
+            assert!(parse(bad).is_err(), "{bad:?} was accepted");
         }
     }
 
@@ -588,8 +845,13 @@ mod tests {
 
     #[test]
     fn the_grid_is_declared_and_every_method_gets_the_same_settings_but_its_own() {
-        let grid = Candidate::grid(1e-2);
+        let axes = Axes {
+            dampings: vec![1e-2],
+            ..Axes::declared()
+        };
+        let grid = Candidate::grid(&axes);
         assert_eq!(grid.len(), GRID_ALPHAS.len() * GRID_DELTAS.len());
+        assert_eq!(Candidate::grid(&Axes::declared()).len(), 27);
         let c = grid[4];
         for method in Method::ALL {
             let settings = c.settings(method);
