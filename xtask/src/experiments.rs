@@ -5,8 +5,10 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use bench_tasks::experiments::{
-    self as ex, Experiment, FigureRun, MethodSettings, PaperResult, Scale as RunsAndEpisodes,
+    self as ex, Experiment, FAITHFUL_DAMPING, FigureRun, LearnerSettings, MethodSettings,
+    PaperResult, Profile, Scale as RunsAndEpisodes,
 };
+use nac::{DeltaScale, ImportanceWeights, StepSize};
 use serde_json::json;
 
 use crate::resume::Expected;
@@ -21,6 +23,8 @@ pub struct Scale {
     pub runs: Option<usize>,
     /// Episodes per run, overriding the default.
     pub episodes: Option<usize>,
+    /// The protocol every method starts from.
+    pub profile: Profile,
     /// Overrides of the learning constants, for every method.
     pub overrides: Overrides,
 }
@@ -36,7 +40,28 @@ impl Scale {
     }
 }
 
-/// Learning constants that replace the defaults of every method (for sensitivity studies).
+/// The step rules of Algorithm 2, line 31, by name on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StepRule {
+    /// theta += alpha eta, as printed.
+    Plain,
+    /// theta += alpha eta / |eta|.
+    Normalised,
+    /// theta += alpha eta / sqrt(eta' (F + eps I) eta).
+    Fisher,
+}
+
+/// How delta enters the critic, by name on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeltaRule {
+    /// (A + delta I) w = b.
+    Absolute,
+    /// (A + N delta I) w = b, N the samples in A.
+    PerSample,
+}
+
+/// Learning constants that replace the defaults of every method (for sensitivity studies
+/// and ablations).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Overrides {
     /// The step size alpha.
@@ -45,13 +70,75 @@ pub struct Overrides {
     pub gamma: Option<f64>,
     /// The regulariser delta.
     pub delta: Option<f64>,
+    /// The step rule (keeping alpha, and eps where the rule has one).
+    pub step: Option<StepRule>,
+    /// eps of the Fisher-normalised step (only where that is the step rule).
+    pub damping: Option<f64>,
+    /// How delta scales with the samples in A.
+    pub delta_scale: Option<DeltaRule>,
+    /// off-NAC's critic with rho = 1 for every stored step (on-NAC has no importance
+    /// weights and is unchanged).
+    pub unit_weights: bool,
 }
 
 impl Overrides {
+    /// Refuses values no learner accepts, before any run starts.
+    pub fn check(&self) -> Result<()> {
+        let positive = |v: Option<f64>, what: &str| match v {
+            Some(v) if !(v.is_finite() && v > 0.0) => {
+                bail!("--{what} must be finite and positive, not {v}")
+            }
+            _ => Ok(()),
+        };
+        positive(self.alpha, "alpha")?;
+        positive(self.delta, "delta")?;
+        if let Some(g) = self.gamma
+            && !(g > 0.0 && g <= 1.0)
+        {
+            bail!("--gamma must lie in (0, 1], not {g}");
+        }
+        if let Some(eps) = self.damping
+            && !(eps.is_finite() && eps >= 0.0)
+        {
+            bail!("--damping must be finite and non-negative, not {eps}");
+        }
+        Ok(())
+    }
+
     /// Applies the overrides to `settings`.
     pub fn apply(&self, mut settings: MethodSettings) -> MethodSettings {
+        if let Some(rule) = self.step {
+            let step = &mut settings.constants_mut().step_size;
+            let alpha = step.alpha();
+            let damping = match *step {
+                StepSize::FisherNormalised { damping, .. } => damping,
+                _ => FAITHFUL_DAMPING,
+            };
+            *step = match rule {
+                StepRule::Plain => StepSize::Plain { alpha },
+                StepRule::Normalised => StepSize::Normalised { alpha },
+                StepRule::Fisher => StepSize::FisherNormalised { alpha, damping },
+            };
+        }
+        if let Some(eps) = self.damping
+            && let StepSize::FisherNormalised { damping, .. } =
+                &mut settings.constants_mut().step_size
+        {
+            *damping = eps;
+        }
         if let Some(a) = self.alpha {
             settings = settings.with_alpha(a);
+        }
+        if let Some(rule) = self.delta_scale {
+            settings.constants_mut().delta_scale = match rule {
+                DeltaRule::Absolute => DeltaScale::Absolute,
+                DeltaRule::PerSample => DeltaScale::PerSample,
+            };
+        }
+        if self.unit_weights
+            && let LearnerSettings::OffNac(c) = &mut settings.learner
+        {
+            c.importance_weights = ImportanceWeights::Unit;
         }
         if let Some(g) = self.gamma {
             settings = settings.with_gamma(g);
@@ -121,7 +208,9 @@ pub fn plan(experiment: Experiment, scale: &Scale) -> Result<ExperimentPlan> {
         .map(|e| MethodPlan {
             name: e.method.name().to_string(),
             label: e.label.to_string(),
-            settings: scale.overrides.apply(MethodSettings::paper(e.method)),
+            settings: scale
+                .overrides
+                .apply(MethodSettings::with_profile(e.method, scale.profile)),
             paper: e.paper,
             figure_run: e.figure_run,
         })
@@ -273,8 +362,137 @@ pub fn plan_from_files(
             quick,
             runs: Some(runs_planned),
             episodes: Some(episodes as usize),
+            // Names, labels and the paper's numbers only: the runs' own settings are in
+            // their files.
+            profile: Profile::FirstReproduction,
             overrides: Overrides::default(),
         },
     )?;
     Ok((p, master_seed))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bench_tasks::experiments::{FAITHFUL_ALPHA, Method};
+
+    fn faithful(method: Method) -> MethodSettings {
+        MethodSettings::with_profile(method, Profile::Faithful)
+    }
+
+    #[test]
+    fn the_step_rule_override_keeps_alpha_and_the_damping_applies_only_to_the_fisher_step() {
+        let plain = Overrides {
+            step: Some(StepRule::Plain),
+            damping: Some(0.5),
+            ..Overrides::default()
+        };
+        let s = plain.apply(faithful(Method::OffNac));
+        assert_eq!(
+            s.constants().step_size,
+            StepSize::Plain {
+                alpha: FAITHFUL_ALPHA
+            }
+        );
+        let fisher = Overrides {
+            damping: Some(0.5),
+            alpha: Some(2.0),
+            ..Overrides::default()
+        };
+        assert_eq!(
+            fisher
+                .apply(faithful(Method::Hierarchical))
+                .constants()
+                .step_size,
+            StepSize::FisherNormalised {
+                alpha: 2.0,
+                damping: 0.5
+            }
+        );
+        // From the first reproduction's normalised step to the Fisher step: the profile's
+        // damping unless one is given.
+        let to_fisher = Overrides {
+            step: Some(StepRule::Fisher),
+            ..Overrides::default()
+        };
+        assert_eq!(
+            to_fisher
+                .apply(MethodSettings::paper(Method::OffNac))
+                .constants()
+                .step_size,
+            StepSize::FisherNormalised {
+                alpha: ex::DEFAULT_ALPHA,
+                damping: FAITHFUL_DAMPING
+            }
+        );
+        let none = Overrides::default();
+        assert_eq!(none.apply(faithful(Method::OnNac)), faithful(Method::OnNac));
+    }
+
+    #[test]
+    fn unit_weights_change_off_nac_only_and_the_delta_rule_every_method() {
+        let o = Overrides {
+            unit_weights: true,
+            delta_scale: Some(DeltaRule::Absolute),
+            ..Overrides::default()
+        };
+        let off = o.apply(faithful(Method::OffNac));
+        let LearnerSettings::OffNac(c) = &off.learner else {
+            panic!("off-NAC's settings are not off-NAC's");
+        };
+        assert_eq!(c.importance_weights, ImportanceWeights::Unit);
+        assert_eq!(off.constants().delta_scale, DeltaScale::Absolute);
+        let mut on = faithful(Method::OnNac);
+        assert_eq!(on.constants().delta_scale, DeltaScale::PerSample);
+        let changed = o.apply(on.clone());
+        on.constants_mut().delta_scale = DeltaScale::Absolute;
+        assert_eq!(changed, on);
+    }
+
+    #[test]
+    fn bad_overrides_are_refused_before_any_run() {
+        let ok = Overrides {
+            alpha: Some(0.3),
+            gamma: Some(1.0),
+            delta: Some(1e-2),
+            damping: Some(0.0),
+            ..Overrides::default()
+        };
+        assert!(ok.check().is_ok());
+        for bad in [
+            Overrides {
+                alpha: Some(0.0),
+                ..ok
+            },
+            Overrides {
+                delta: Some(f64::NAN),
+                ..ok
+            },
+            Overrides {
+                gamma: Some(1.5),
+                ..ok
+            },
+            Overrides {
+                damping: Some(-1e-3),
+                ..ok
+            },
+        ] {
+            assert!(bad.check().is_err(), "{bad:?} was accepted");
+        }
+    }
+
+    #[test]
+    fn the_plan_starts_every_method_from_the_profile() {
+        let scale = Scale {
+            quick: true,
+            runs: None,
+            episodes: None,
+            profile: Profile::Faithful,
+            overrides: Overrides::default(),
+        };
+        let p = plan(Experiment::Table4, &scale).unwrap();
+        for m in &p.methods {
+            assert_eq!(m.settings, faithful(m.settings.method));
+        }
+    }
 }

@@ -24,7 +24,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use bench_tasks::experiments::{Experiment, PAPER_RUNS};
+use bench_tasks::experiments::{Experiment, PAPER_RUNS, Profile};
 use experiments::{ExperimentPlan, Scale};
 use resume::Found;
 use store::Shard;
@@ -88,6 +88,24 @@ struct RunArgs {
     /// Replace every method's regulariser delta (use a separate --out).
     #[arg(long)]
     delta: Option<f64>,
+    /// The protocol every method starts from: first-reproduction (Euclidean-normalised steps
+    /// of length 8, absolute delta = 1000) or faithful (Fisher-normalised steps, delta per
+    /// sample, Table 4 made fair); the overrides below apply on top of it.
+    #[arg(long, default_value = "first-reproduction", value_parser = parse_profile)]
+    profile: Profile,
+    /// Replace every method's step rule, keeping its alpha (an ablation; separate --out).
+    #[arg(long, value_enum)]
+    step: Option<experiments::StepRule>,
+    /// Replace the damping eps of the Fisher-normalised step (separate --out).
+    #[arg(long)]
+    damping: Option<f64>,
+    /// Replace how delta scales with the samples in A (an ablation; separate --out).
+    #[arg(long, value_enum)]
+    delta_scale: Option<experiments::DeltaRule>,
+    /// off-NAC's critic with rho = 1 for every stored step: off-NAC without its importance
+    /// weights (an ablation; separate --out).
+    #[arg(long)]
+    unit_weights: bool,
     /// Recompute the runs whose files differ from the plan (other settings, seeds or code
     /// revision) instead of stopping.
     #[arg(long)]
@@ -158,7 +176,7 @@ fn main() -> Result<()> {
         Command::Test { stages } => test_suite::run(&stages),
         Command::Reproduce { which, args } => reproduce(which, &args),
         Command::Report { dir, seed } => report(&dir, seed),
-        Command::Sweep { args } => sweep::sweep(&context_of(&args)?, &scale_of(&args)),
+        Command::Sweep { args } => sweep::sweep(&context_of(&args)?, &scale_of(&args)?),
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
         Command::Replay(args) => replay::run(&args),
         Command::Tune(args) => tune::run(&args),
@@ -166,17 +184,31 @@ fn main() -> Result<()> {
     }
 }
 
-fn scale_of(args: &RunArgs) -> Scale {
-    Scale {
+fn parse_profile(name: &str) -> Result<Profile> {
+    Profile::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Profile::ALL.iter().map(|p| p.name()).collect();
+        anyhow::anyhow!("unknown profile {name}: {}", names.join(" or "))
+    })
+}
+
+fn scale_of(args: &RunArgs) -> Result<Scale> {
+    let scale = Scale {
         quick: args.quick,
         runs: args.runs,
         episodes: args.episodes,
+        profile: args.profile,
         overrides: experiments::Overrides {
             alpha: args.alpha,
             gamma: args.gamma,
             delta: args.delta,
+            step: args.step,
+            damping: args.damping,
+            delta_scale: args.delta_scale,
+            unit_weights: args.unit_weights,
         },
-    }
+    };
+    scale.overrides.check()?;
+    Ok(scale)
 }
 
 /// Where and how runs are computed: the command line's checks, done before any work.
@@ -279,7 +311,7 @@ fn check_writable(out: &Path) -> Result<()> {
 
 fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
     let started = Instant::now();
-    let scale = scale_of(args);
+    let scale = scale_of(args)?;
     let ctx = context_of(args)?;
     let shard = ctx.shard;
     let experiments: &[Experiment] = match which {
