@@ -347,6 +347,7 @@ fn reproduce(which: Which, args: &RunArgs) -> Result<()> {
         // figures at once; `report` draws them when every share is done.
         if shard == Shard::ALL {
             figures::learning_curves(&args.out, plan)?;
+            figures::comparison_curves(&args.out, plan, args.seed)?;
         }
         print_summary(&s);
     }
@@ -515,6 +516,7 @@ fn report(dir: &Path, seed: Option<u64>) -> Result<()> {
         let (plan, master_seed) = experiments::plan_from_files(dir, experiment, seed)?;
         let s = summary::write_summary(dir, &plan, master_seed)?;
         figures::learning_curves(dir, &plan)?;
+        figures::comparison_curves(dir, &plan, master_seed)?;
         print_summary(&s);
     }
     if !any {

@@ -22,6 +22,15 @@ pub struct Series {
     pub thin: bool,
 }
 
+/// A shaded interval band (x, low, high) behind a panel's lines.
+#[derive(Debug, Clone)]
+pub struct Band {
+    /// The band's points, in increasing x.
+    pub points: Vec<(f64, f64, f64)>,
+    /// Fill colour (drawn translucent).
+    pub color: RGBColor,
+}
+
 /// One panel: a y axis with its series, sharing the figure's x axis.
 #[derive(Debug, Clone)]
 pub struct Panel {
@@ -31,6 +40,8 @@ pub struct Panel {
     pub y_label: String,
     /// The lines.
     pub series: Vec<Series>,
+    /// Interval bands, drawn under the lines.
+    pub bands: Vec<Band>,
 }
 
 /// A qualitative palette (Tableau 10).
@@ -108,10 +119,16 @@ pub fn draw_panels(stem: &Path, title: &str, x_label: &str, panels: &[Panel]) ->
 }
 
 fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
+    let band_points: Vec<(f64, f64)> = panel
+        .bands
+        .iter()
+        .flat_map(|b| b.points.iter().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]))
+        .collect();
     let pts = panel
         .series
         .iter()
-        .flat_map(|s| s.points.iter().chain(&s.markers));
+        .flat_map(|s| s.points.iter().chain(&s.markers))
+        .chain(&band_points);
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -170,6 +187,32 @@ where
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(err)?;
+        for band in &panel.bands {
+            let finite = |&&(x, lo, hi): &&(f64, f64, f64)| {
+                x.is_finite() && lo.is_finite() && hi.is_finite()
+            };
+            let outline: Vec<(f64, f64)> = band
+                .points
+                .iter()
+                .filter(finite)
+                .map(|&(x, lo, _)| (x, lo))
+                .chain(
+                    band.points
+                        .iter()
+                        .rev()
+                        .filter(finite)
+                        .map(|&(x, _, hi)| (x, hi)),
+                )
+                .collect();
+            if outline.len() >= 3 {
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        outline,
+                        band.color.mix(0.2).filled(),
+                    )))
+                    .map_err(err)?;
+            }
+        }
         let mut any_label = false;
         for s in &panel.series {
             let width = if s.thin { 1 } else { 2 };
