@@ -64,9 +64,13 @@ pub struct TuneArgs {
     /// Rounds of successive halving.
     #[arg(long, default_value_t = 3)]
     rounds: usize,
-    /// Learning episodes per run (default: the experiment's).
+    /// Learning episodes per training run (default: the experiment's).
     #[arg(long)]
     episodes: Option<usize>,
+    /// Learning episodes per held-out run (default: the experiment's, or the quick count):
+    /// training may use shorter runs, the chosen constants are judged at the full length.
+    #[arg(long)]
+    held_out_episodes: Option<usize>,
     /// Held-out runs per method with the chosen constants (default 10, quick 3; 0: none).
     #[arg(long)]
     held_out: Option<usize>,
@@ -289,8 +293,10 @@ pub struct TuneRecord {
     pub first_round_runs: usize,
     /// Rounds.
     pub rounds: usize,
-    /// Learning episodes per run.
+    /// Learning episodes per training run.
     pub episodes: usize,
+    /// Learning episodes per held-out run.
+    pub held_out_episodes: usize,
     /// Learning episodes every method spends on training runs (the same for all).
     pub budget_episodes: usize,
     /// Master seed.
@@ -315,8 +321,13 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         (args.runs, args.rounds)
     };
     let held_out = args.held_out.unwrap_or(if args.quick { 3 } else { 10 });
-    if first_runs == 0 || rounds == 0 || episodes == 0 {
-        bail!("--runs, --rounds and --episodes must be at least 1");
+    let held_out_episodes = args.held_out_episodes.unwrap_or(if args.quick {
+        experiment.quick_scale().episodes
+    } else {
+        experiment.full_scale().episodes
+    });
+    if first_runs == 0 || rounds == 0 || episodes == 0 || held_out_episodes == 0 {
+        bail!("--runs, --rounds, --episodes and --held-out-episodes must be at least 1");
     }
     let axes = Axes::from_args(args)?;
     let ctx = crate::context(
@@ -423,7 +434,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
                     .filter_map(|t| t.choice.map(|c| method_plan(t.method, &c)))
                     .collect(),
                 runs: held_out,
-                episodes,
+                episodes: held_out_episodes,
                 quick: args.quick,
             };
             crate::run_plans(&ctx, std::slice::from_ref(&plan))?;
@@ -451,6 +462,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         first_round_runs: first_runs,
         rounds,
         episodes,
+        held_out_episodes,
         budget_episodes: per_method,
         master_seed: args.seed,
         git_revision: git_revision(),
@@ -611,7 +623,7 @@ fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result
 
 fn markdown(record: &TuneRecord) -> String {
     let mut s = format!(
-        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} (Fisher-normalised step) x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per run: {} learning episodes per method. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
+        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} (Fisher-normalised step) x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per training run: {} learning episodes per method; held-out runs of {} episodes. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
         record.experiment.name(),
         record.profile.name(),
         record.axes.alphas,
@@ -621,6 +633,7 @@ fn markdown(record: &TuneRecord) -> String {
         record.rounds,
         record.episodes,
         record.budget_episodes,
+        record.held_out_episodes,
         THETA_BOUND,
         record.master_seed,
         record.git_revision,
