@@ -1,5 +1,7 @@
 //! Control steps per second of the whole simulator (servos, wheels, physics, blow-up checks,
-//! contact test and sensor) against the same bodies stepped by a bare rapier2d loop.
+//! contact test and sensor) against the same bodies stepped by a bare rapier2d loop, alone
+//! and with every link's velocity written each step through `&mut RigidBody` (touched) or
+//! through the velocity-only access (written).
 //!
 //! Each iteration runs 1000 control steps from the same start state in the crank course's
 //! walls (rebuilt outside the timed part), so every iteration simulates the same motion.
@@ -74,11 +76,40 @@ fn control_steps(c: &mut Criterion) {
                             .map(|(h, _)| h)
                             .collect();
                         for _ in 0..STEPS * p.substeps as u64 {
-                            // Touch every link as the servos and wheels do (a velocity write);
+                            // Touch every link through `&mut RigidBody` (a velocity write);
                             // rapier then rebuilds its joint assembly in the next step.
                             for &h in &links {
                                 let v = w.bodies[h].linvel();
                                 w.bodies[h].set_linvel(v, false);
+                            }
+                            w.step();
+                        }
+                        black_box(w.bodies.len())
+                    },
+                    BatchSize::LargeInput,
+                )
+            },
+        );
+        group.bench_with_input(
+            BenchmarkId::new("bare_rapier_written", substeps),
+            &params,
+            |b, p| {
+                b.iter_batched(
+                    || bare(p, &walls),
+                    |mut w| {
+                        let links: Vec<_> = w
+                            .bodies
+                            .iter()
+                            .filter(|(_, b)| b.is_dynamic())
+                            .map(|(h, _)| h)
+                            .collect();
+                        for _ in 0..STEPS * p.substeps as u64 {
+                            // Write every link's velocity as the servos and wheels do, through
+                            // the velocity-only access that keeps rapier's joint assembly.
+                            for &h in &links {
+                                let mut rb = w.bodies.get_velocity_mut(h).unwrap();
+                                let v = rb.linvel();
+                                rb.set_linvel(v);
                             }
                             w.step();
                         }

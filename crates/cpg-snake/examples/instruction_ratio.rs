@@ -2,7 +2,7 @@
 //! the same bodies, for counting instructions under `valgrind --tool=callgrind` (a count that,
 //! unlike wall time, does not depend on what else the machine is doing).
 //!
-//! `cargo run --release -p cpg-snake --example instruction_ratio -- env|bare|touched [n]`
+//! `cargo run --release -p cpg-snake --example instruction_ratio -- env|bare|touched|written [n]`
 
 #[path = "../benches/support/bare.rs"]
 mod bare;
@@ -34,8 +34,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!("{}", w.bodies.len());
         }
         "touched" => {
-            // The bare loop, but every link's velocity is written each step as the servos and
-            // wheels do, which makes rapier rebuild its joint assembly.
+            // The bare loop, but every link's velocity is written each step through
+            // `&mut RigidBody`, which makes rapier rebuild its joint assembly.
             let mut w = bare::bare(&params, &walls);
             let links: Vec<_> = w
                 .bodies
@@ -47,6 +47,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 for &h in &links {
                     let v = w.bodies[h].linvel();
                     w.bodies[h].set_linvel(v, false);
+                }
+                w.step();
+            }
+            println!("{}", w.bodies.len());
+        }
+        "written" => {
+            // The bare loop with every link's velocity written each step through rapier's
+            // velocity-only access, as the servos and wheels do, which keeps the joint
+            // assembly.
+            let mut w = bare::bare(&params, &walls);
+            let links: Vec<_> = w
+                .bodies
+                .iter()
+                .filter(|(_, b)| b.is_dynamic())
+                .map(|(h, _)| h)
+                .collect();
+            for _ in 0..n {
+                for &h in &links {
+                    let mut rb = w.bodies.get_velocity_mut(h).ok_or("a link")?;
+                    let v = rb.linvel();
+                    rb.set_linvel(v);
                 }
                 w.step();
             }

@@ -5,6 +5,11 @@ use crate::geometry::{Point, Segment};
 use crate::params::SnakeParams;
 use crate::world::World;
 
+/// How far (m) beyond the links' reach a wall's bounding box must be for the contact test to
+/// skip the wall unexamined: a micrometre, far above the rounding of the exact tests at the
+/// course's scale (about 1e-14 m), so that skipping changes no result.
+const BOX_MARGIN: f64 = 1e-6;
+
 impl World {
     /// Whether a link of this world touches one of `walls`: its rectangle of half extents
     /// `link_length / 2 + contact_margin` by `link_width / 2 + contact_margin` meets a segment.
@@ -19,25 +24,32 @@ impl World {
             Point::new(f64::INFINITY, f64::INFINITY),
             Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
         );
-        for &h in &self.links {
-            let c = self.centre(h);
+        for state in &self.states {
+            let c = state.centre();
             lo = Point::new(lo.x.min(c.x), lo.y.min(c.y));
             hi = Point::new(hi.x.max(c.x), hi.y.max(c.y));
         }
         let box_centre = (lo + hi) * 0.5;
         let half = (hi - lo) * 0.5;
         let x_axis = Point::new(1.0, 0.0);
+        // A wall whose bounding box is clear of that box, by a margin far above rounding, is
+        // clear of every link: skip it before the exact box test.
+        let clear = Point::new(reach + BOX_MARGIN, reach + BOX_MARGIN);
+        let (box_lo, box_hi) = (lo - clear, hi + clear);
         for w in walls {
+            if w.misses_box(box_lo, box_hi) {
+                continue;
+            }
             if !w.meets_rectangle(box_centre, x_axis, half.x + reach, half.y + reach) {
                 continue;
             }
-            for &h in &self.links {
-                let c = self.centre(h);
+            for state in &self.states {
+                let c = state.centre();
                 // Cheap rejection by the link's bounding circle first.
                 if (w.closest_point(c) - c).norm_squared() > reach2 {
                     continue;
                 }
-                if w.meets_rectangle(c, self.axis(h), hl, hw) {
+                if w.meets_rectangle(c, state.axis(), hl, hw) {
                     return true;
                 }
             }

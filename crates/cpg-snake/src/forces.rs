@@ -1,32 +1,83 @@
 //! The forces the simulator adds to rapier's: the joint servos and the passive wheels, applied
 //! once per physics step.
 
-use crate::world::{World, relative_angle};
+use crate::params::MAX_LINKS;
+use crate::world::{LinkState, World, relative_angle};
 use rapier2d::prelude::*;
 
-/// The joint servos: `tau_j = clamp(Kp (target_j - phi_j) - Kd dphi_j, +-max)`, applied as equal
-/// and opposite torque impulses on the two links of joint j. `phi_j` is the angle of the link
-/// ahead (j) relative to the link behind (j + 1), anticlockwise positive: the joints are
+/// The constants of the servo law and the wheels for one physics step of `dt` seconds.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Drive {
+    /// Servo stiffness Kp (N m/rad).
+    pub(crate) kp: Real,
+    /// Servo damping Kd (N m s/rad).
+    pub(crate) kd: Real,
+    /// Servo torque bound (N m).
+    pub(crate) max_torque: Real,
+    /// The physics step (s).
+    pub(crate) dt: Real,
+    /// The wheels' largest change of the sideways velocity per physics step, `mu_lat g dt`.
+    pub(crate) lat_dv: Real,
+    /// The wheels' largest change of the rolling velocity per physics step, `mu_roll g dt`.
+    pub(crate) roll_dv: Real,
+}
+
+/// The servos and the wheels for one physics step, from the links' states the last step left.
+///
+/// The servo of joint j applies equal and opposite torque impulses to links j and j + 1
+/// ([`servo_impulses`]); the wheels change each link's linear velocity ([`wheel_velocity`]).
+/// Each link is written once, through rapier's velocity-only access, which leaves rapier's
+/// cached joint assembly valid (a `&mut RigidBody` would make the next step rebuild it).
+pub(crate) fn apply_forces(world: &mut World, targets: &[f32], drive: &Drive) {
+    // `SnakeParams::validate` bounds the links by MAX_LINKS, so the joints fit.
+    let mut buffer = [0.0; MAX_LINKS - 1];
+    let impulses = &mut buffer[..targets.len()];
+    servo_impulses(&world.states, targets, drive, impulses);
+    let last = world.states.len() - 1;
+    for (k, (state, &h)) in world.states.iter().zip(&world.links).enumerate() {
+        // The links are never removed from the world, so their handles stay valid.
+        let mut rb = world
+            .bodies
+            .get_velocity_mut(h)
+            .expect("a link of this world");
+        // Joint k - 1 (link k behind it) acts before joint k (link k ahead of it), in the
+        // order `servo_impulses` assumed.
+        if k > 0 {
+            rb.apply_torque_impulse(-impulses[k - 1]);
+        }
+        if k < last {
+            rb.apply_torque_impulse(impulses[k]);
+        }
+        rb.set_linvel(wheel_velocity(state, drive.lat_dv, drive.roll_dv));
+    }
+}
+
+/// The joint servos: `tau_j = clamp(Kp (target_j - phi_j) - Kd dphi_j, +-max)`, as the torque
+/// impulse `tau_j dt` on link j and its opposite on link j + 1. `phi_j` is the angle of the
+/// link ahead (j) relative to the link behind (j + 1), anticlockwise positive: the joints are
 /// counted from the tail, and each measures its forward link against its rear one.
-pub(crate) fn apply_servos(
-    world: &mut World,
-    targets: &[f32],
-    kp: Real,
-    kd: Real,
-    max_torque: Real,
-    dt: Real,
-) {
-    for (j, &target) in targets.iter().enumerate() {
-        let (ha, hb) = (world.links[j], world.links[j + 1]);
-        let (phi, rate) = {
-            let a = &world.bodies[ha];
-            let b = &world.bodies[hb];
-            (relative_angle(b, a), a.angvel() - b.angvel())
-        };
-        let tau = (kp * (target - phi) - kd * rate).clamp(-max_torque, max_torque);
-        let impulse = tau * dt;
-        world.bodies[ha].apply_torque_impulse(impulse, false);
-        world.bodies[hb].apply_torque_impulse(-impulse, false);
+///
+/// The joints act in turn, head joint first, each reading the rate `dphi_j` after the joint
+/// ahead has already changed link j's angular velocity (as rapier would if each impulse were
+/// applied to the body when computed; the write-back in [`apply_forces`] does exactly that).
+fn servo_impulses(states: &[LinkState], targets: &[f32], drive: &Drive, impulses: &mut [f32]) {
+    let mut angvel = [0.0; MAX_LINKS];
+    for (w, s) in angvel.iter_mut().zip(states) {
+        *w = s.angvel;
+    }
+    for (j, (&target, impulse)) in targets.iter().zip(impulses.iter_mut()).enumerate() {
+        let (a, b) = (&states[j], &states[j + 1]);
+        let phi = relative_angle(&b.rotation, &a.rotation);
+        let rate = angvel[j] - angvel[j + 1];
+        let tau = (drive.kp * (target - phi) - drive.kd * rate)
+            .clamp(-drive.max_torque, drive.max_torque);
+        let p = tau * drive.dt;
+        *impulse = p;
+        // rapier's `apply_torque_impulse` on a dynamic body: `w += I^-1 p`, skipped for p = 0.
+        if p != 0.0 {
+            angvel[j] += a.inv_inertia * p;
+            angvel[j + 1] += b.inv_inertia * -p;
+        }
     }
 }
 
@@ -34,16 +85,11 @@ pub(crate) fn apply_servos(
 /// (the wheels resist sideways slip) and weak along it (they roll). Each component shrinks
 /// towards zero by at most `mu g dt` per physics step, which is the impulse bound
 /// `mu m g dt` of Coulomb friction divided by the link's mass.
-pub(crate) fn apply_wheels(world: &mut World, lat_dv: Real, roll_dv: Real) {
-    for &h in &world.links {
-        let rb = &mut world.bodies[h];
-        let v = rb.linvel();
-        let r = *rb.rotation();
-        let along = v.x * r.re + v.y * r.im;
-        let across = -v.x * r.im + v.y * r.re;
-        let along = along - along.clamp(-roll_dv, roll_dv);
-        let across = across - across.clamp(-lat_dv, lat_dv);
-        let nv = Vector::new(along * r.re - across * r.im, along * r.im + across * r.re);
-        rb.set_linvel(nv, false);
-    }
+fn wheel_velocity(state: &LinkState, lat_dv: Real, roll_dv: Real) -> Vector {
+    let (v, r) = (state.linvel, state.rotation);
+    let along = v.x * r.re + v.y * r.im;
+    let across = -v.x * r.im + v.y * r.re;
+    let along = along - along.clamp(-roll_dv, roll_dv);
+    let across = across - across.clamp(-lat_dv, lat_dv);
+    Vector::new(along * r.re - across * r.im, along * r.im + across * r.re)
 }

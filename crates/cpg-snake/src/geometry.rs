@@ -98,6 +98,16 @@ impl Segment {
         (self.b - self.a).norm()
     }
 
+    /// Whether the segment lies wholly on one side of the axis-aligned box from `lo` to `hi`:
+    /// its bounding box is beyond the box's on some axis. Then no point of the segment is in
+    /// the box; the converse need not hold (a segment passing a corner diagonally).
+    pub(crate) fn misses_box(&self, lo: Point, hi: Point) -> bool {
+        self.a.x.max(self.b.x) < lo.x
+            || self.a.x.min(self.b.x) > hi.x
+            || self.a.y.max(self.b.y) < lo.y
+            || self.a.y.min(self.b.y) > hi.y
+    }
+
     /// The point of the segment closest to `p`.
     pub fn closest_point(&self, p: Point) -> Point {
         let ab = self.b - self.a;
@@ -161,6 +171,19 @@ impl Segment {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn misses_box_only_when_the_bounding_boxes_are_apart() {
+        let (lo, hi) = (Point::new(0.0, 0.0), Point::new(1.0, 1.0));
+        // Wholly left, right, below and above the box.
+        assert!(Segment::new(-2.0, -1.0, -0.5, 2.0).misses_box(lo, hi));
+        assert!(Segment::new(1.5, -1.0, 3.0, 2.0).misses_box(lo, hi));
+        assert!(Segment::new(-1.0, -2.0, 2.0, -0.1).misses_box(lo, hi));
+        assert!(Segment::new(-1.0, 1.1, 2.0, 3.0).misses_box(lo, hi));
+        // Through the box, and past its corner with overlapping bounding boxes.
+        assert!(!Segment::new(-1.0, 0.5, 2.0, 0.5).misses_box(lo, hi));
+        assert!(!Segment::new(0.5, 2.0, 2.0, 0.5).misses_box(lo, hi));
+    }
 
     #[test]
     fn closest_point_interior_and_ends() {

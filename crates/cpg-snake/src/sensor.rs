@@ -112,9 +112,9 @@ impl World {
     pub(crate) fn sense(&self, walls: &[Segment]) -> SensorReading {
         let mut com = Point::default();
         let mut dir = Point::default();
-        for &h in &self.links {
-            com = com + self.centre(h);
-            dir = dir + self.axis(h);
+        for state in &self.states {
+            com = com + state.centre();
+            dir = dir + state.axis();
         }
         let n = self.links.len() as f64;
         com = com * (1.0 / n);
@@ -122,7 +122,7 @@ impl World {
         let axis = if len > 1e-12 {
             dir * (1.0 / len)
         } else {
-            self.axis(self.links[0])
+            self.states[0].axis()
         };
         let head = self.head();
         let sensor_point = com + axis * (head - com).dot(axis);

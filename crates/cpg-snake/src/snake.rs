@@ -3,7 +3,7 @@
 
 use crate::cpg::{Cpg, joint_targets};
 use crate::fingerprint::fingerprint;
-use crate::forces::{apply_servos, apply_wheels};
+use crate::forces::{Drive, apply_forces};
 use crate::geometry::{Point, Segment};
 use crate::params::MAX_LINKS;
 use crate::pose::{LinkPose, StartPose};
@@ -116,15 +116,16 @@ impl Snake {
         let mut buffer = [0.0_f32; MAX_LINKS - 1];
         let targets = &mut buffer[..p.links - 1];
         joint_targets(self.cpg.lambda(), p.xi1, p.xi2, p.xi3, targets);
-        let dt = p.physics_dt() as Real;
-        let kp = p.servo_stiffness as Real;
-        let kd = p.servo_damping as Real;
-        let max_torque = p.max_torque as Real;
-        let lat_dv = (p.lateral_friction * p.gravity * p.physics_dt()) as Real;
-        let roll_dv = (p.rolling_friction * p.gravity * p.physics_dt()) as Real;
+        let drive = Drive {
+            kp: p.servo_stiffness as Real,
+            kd: p.servo_damping as Real,
+            max_torque: p.max_torque as Real,
+            dt: p.physics_dt() as Real,
+            lat_dv: (p.lateral_friction * p.gravity * p.physics_dt()) as Real,
+            roll_dv: (p.rolling_friction * p.gravity * p.physics_dt()) as Real,
+        };
         for _ in 0..p.substeps {
-            apply_servos(&mut self.world, targets, kp, kd, max_torque, dt);
-            apply_wheels(&mut self.world, lat_dv, roll_dv);
+            apply_forces(&mut self.world, targets, &drive);
             self.world.step(&mut self.pipeline, &self.integration);
         }
         let omega = p.omega0 + action as f64 * p.delta_omega;
@@ -171,11 +172,11 @@ impl Snake {
     /// Poses of all links, head first.
     pub fn link_poses(&self) -> Vec<LinkPose> {
         self.world
-            .links
+            .states
             .iter()
-            .map(|&h| LinkPose {
-                centre: self.world.centre(h),
-                angle: self.world.bodies[h].rotation().angle() as f64,
+            .map(|s| LinkPose {
+                centre: s.centre(),
+                angle: s.rotation.angle() as f64,
             })
             .collect()
     }
@@ -184,9 +185,9 @@ impl Snake {
     /// link behind (j + 1), anticlockwise positive.
     pub fn joint_angles(&self) -> Vec<f64> {
         self.world
-            .links
+            .states
             .windows(2)
-            .map(|w| relative_angle(&self.world.bodies[w[1]], &self.world.bodies[w[0]]) as f64)
+            .map(|w| relative_angle(&w[1].rotation, &w[0].rotation) as f64)
             .collect()
     }
 
@@ -194,12 +195,10 @@ impl Snake {
     /// link's axis and the sideways (slip) component (m/s).
     pub fn link_velocities(&self) -> Vec<(f64, f64)> {
         self.world
-            .links
+            .states
             .iter()
-            .map(|&h| {
-                let rb = &self.world.bodies[h];
-                let v = rb.linvel();
-                let r = rb.rotation();
+            .map(|s| {
+                let (v, r) = (s.linvel, s.rotation);
                 let along = v.x * r.re + v.y * r.im;
                 let across = -v.x * r.im + v.y * r.re;
                 (along as f64, across as f64)

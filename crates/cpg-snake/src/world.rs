@@ -11,7 +11,8 @@ const ROBOT_GROUP: Group = Group::GROUP_1;
 /// The collision group of the walls: they meet links only.
 const WALL_GROUP: Group = Group::GROUP_2;
 
-/// The rapier state of one scene, with the handles of the links, head first.
+/// The rapier state of one scene, with the handles of the links, head first, and a copy of
+/// what the simulator reads of each link.
 #[derive(Clone)]
 pub(crate) struct World {
     pub(crate) islands: IslandManager,
@@ -24,6 +25,45 @@ pub(crate) struct World {
     pub(crate) soft_bodies: SoftBodySet,
     pub(crate) ccd_solver: CCDSolver,
     pub(crate) links: Vec<RigidBodyHandle>,
+    /// The links' state, head first, as rapier left it after the last physics step (or at
+    /// placement): read once per step, so that the servos, wheels, blow-up checks, contact
+    /// test and sensor do not look each body up again. Only [`World::build`] and
+    /// [`World::step`] change the bodies' poses, and both refresh it.
+    pub(crate) states: Vec<LinkState>,
+}
+
+/// What the simulator reads of one link: its pose, its velocities and its inverse angular
+/// inertia, in rapier's `f32`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LinkState {
+    pub(crate) translation: Vector,
+    pub(crate) rotation: Rotation,
+    pub(crate) linvel: Vector,
+    pub(crate) angvel: Real,
+    /// The factor rapier turns a torque impulse into a change of angular velocity with.
+    pub(crate) inv_inertia: Real,
+}
+
+impl LinkState {
+    fn of(rb: &RigidBody) -> Self {
+        Self {
+            translation: rb.translation(),
+            rotation: *rb.rotation(),
+            linvel: rb.linvel(),
+            angvel: rb.angvel(),
+            inv_inertia: rb.mass_properties().effective_world_inv_inertia,
+        }
+    }
+
+    /// Centre of the link.
+    pub(crate) fn centre(&self) -> Point {
+        Point::new(self.translation.x as f64, self.translation.y as f64)
+    }
+
+    /// Unit long axis of the link.
+    pub(crate) fn axis(&self) -> Point {
+        Point::new(self.rotation.re as f64, self.rotation.im as f64)
+    }
 }
 
 /// Checks that every wall has finite end points and a length, and that there is at least one.
@@ -107,6 +147,7 @@ impl World {
                 .contacts_enabled(false);
             impulse_joints.insert(pair[0], pair[1], joint, true);
         }
+        let states = links.iter().map(|&h| LinkState::of(&bodies[h])).collect();
         Self {
             islands: IslandManager::new(),
             broad_phase: BroadPhaseBvh::new(),
@@ -118,10 +159,12 @@ impl World {
             soft_bodies: SoftBodySet::new(),
             ccd_solver: CCDSolver::new(),
             links,
+            states,
         }
     }
 
-    /// One physics step of `integration.dt` with the forces already applied.
+    /// One physics step of `integration.dt` with the forces already applied; the links'
+    /// states are read afresh after it.
     pub(crate) fn step(
         &mut self,
         pipeline: &mut PhysicsPipeline,
@@ -142,33 +185,21 @@ impl World {
             &(),
             &(),
         );
-    }
-
-    /// Centre of the link with handle `h`.
-    pub(crate) fn centre(&self, h: RigidBodyHandle) -> Point {
-        let t = self.bodies[h].translation();
-        Point::new(t.x as f64, t.y as f64)
-    }
-
-    /// Unit long axis of the link with handle `h`.
-    pub(crate) fn axis(&self, h: RigidBodyHandle) -> Point {
-        let r = self.bodies[h].rotation();
-        Point::new(r.re as f64, r.im as f64)
+        for (state, &h) in self.states.iter_mut().zip(&self.links) {
+            *state = LinkState::of(&self.bodies[h]);
+        }
     }
 
     /// Centre of the head link.
     pub(crate) fn head(&self) -> Point {
-        self.centre(self.links[0])
+        self.states[0].centre()
     }
 
     /// What is wrong with the links' state, if anything: a non-finite position or velocity, or
     /// a speed above `max_speed`.
     pub(crate) fn runaway(&self, max_speed: Real) -> Option<&'static str> {
-        for &h in &self.links {
-            let rb = &self.bodies[h];
-            let t = rb.translation();
-            let v = rb.linvel();
-            let w = rb.angvel();
+        for state in &self.states {
+            let (t, v, w) = (state.translation, state.linvel, state.angvel);
             if !(t.x.is_finite()
                 && t.y.is_finite()
                 && v.x.is_finite()
@@ -185,10 +216,8 @@ impl World {
     }
 }
 
-/// Angle of `b` relative to `a`, in [-pi, pi].
-pub(crate) fn relative_angle(a: &RigidBody, b: &RigidBody) -> Real {
-    let ra = a.rotation();
-    let rb = b.rotation();
+/// Angle of the rotation `rb` relative to `ra`, in [-pi, pi].
+pub(crate) fn relative_angle(ra: &Rotation, rb: &Rotation) -> Real {
     let re = ra.re * rb.re + ra.im * rb.im;
     let im = ra.re * rb.im - ra.im * rb.re;
     atan2(im as f64, re as f64) as Real
