@@ -62,54 +62,22 @@ fn control_steps(c: &mut Criterion) {
                 )
             },
         );
-        group.bench_with_input(
-            BenchmarkId::new("bare_rapier_touched", substeps),
-            &params,
-            |b, p| {
+        for (name, written) in [
+            ("bare_rapier_touched", false),
+            ("bare_rapier_written", true),
+        ] {
+            group.bench_with_input(BenchmarkId::new(name, substeps), &params, |b, p| {
                 b.iter_batched(
                     || bare(p, &walls),
                     |mut w| {
-                        let links: Vec<_> = w
-                            .bodies
-                            .iter()
-                            .filter(|(_, b)| b.is_dynamic())
-                            .map(|(h, _)| h)
-                            .collect();
-                        for _ in 0..STEPS * p.substeps as u64 {
-                            // Touch every link through `&mut RigidBody` (a velocity write);
-                            // rapier then rebuilds its joint assembly in the next step.
-                            for &h in &links {
-                                let v = w.bodies[h].linvel();
-                                w.bodies[h].set_linvel(v, false);
-                            }
-                            w.step();
-                        }
-                        black_box(w.bodies.len())
-                    },
-                    BatchSize::LargeInput,
-                )
-            },
-        );
-        group.bench_with_input(
-            BenchmarkId::new("bare_rapier_written", substeps),
-            &params,
-            |b, p| {
-                b.iter_batched(
-                    || bare(p, &walls),
-                    |mut w| {
-                        let links: Vec<_> = w
-                            .bodies
-                            .iter()
-                            .filter(|(_, b)| b.is_dynamic())
-                            .map(|(h, _)| h)
-                            .collect();
+                        let links = w.links();
                         for _ in 0..STEPS * p.substeps as u64 {
                             // Write every link's velocity as the servos and wheels do, through
-                            // the velocity-only access that keeps rapier's joint assembly.
-                            for &h in &links {
-                                let mut rb = w.bodies.get_velocity_mut(h).unwrap();
-                                let v = rb.linvel();
-                                rb.set_linvel(v);
+                            // `&mut RigidBody` (touched) or the velocity-only access (written).
+                            if written {
+                                w.write(&links);
+                            } else {
+                                w.touch(&links);
                             }
                             w.step();
                         }
@@ -117,8 +85,8 @@ fn control_steps(c: &mut Criterion) {
                     },
                     BatchSize::LargeInput,
                 )
-            },
-        );
+            });
+        }
     }
     group.finish();
 }

@@ -33,41 +33,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             println!("{}", w.bodies.len());
         }
-        "touched" => {
-            // The bare loop, but every link's velocity is written each step through
-            // `&mut RigidBody`, which makes rapier rebuild its joint assembly.
+        "touched" | "written" => {
+            // The bare loop, but every link's velocity is written each step, as the servos and
+            // wheels do: through `&mut RigidBody`, which makes rapier rebuild its joint
+            // assembly (touched), or through the velocity-only access, which keeps it
+            // (written).
             let mut w = bare::bare(&params, &walls);
-            let links: Vec<_> = w
-                .bodies
-                .iter()
-                .filter(|(_, b)| b.is_dynamic())
-                .map(|(h, _)| h)
-                .collect();
+            let links = w.links();
             for _ in 0..n {
-                for &h in &links {
-                    let v = w.bodies[h].linvel();
-                    w.bodies[h].set_linvel(v, false);
-                }
-                w.step();
-            }
-            println!("{}", w.bodies.len());
-        }
-        "written" => {
-            // The bare loop with every link's velocity written each step through rapier's
-            // velocity-only access, as the servos and wheels do, which keeps the joint
-            // assembly.
-            let mut w = bare::bare(&params, &walls);
-            let links: Vec<_> = w
-                .bodies
-                .iter()
-                .filter(|(_, b)| b.is_dynamic())
-                .map(|(h, _)| h)
-                .collect();
-            for _ in 0..n {
-                for &h in &links {
-                    let mut rb = w.bodies.get_velocity_mut(h).ok_or("a link")?;
-                    let v = rb.linvel();
-                    rb.set_linvel(v);
+                if which == "written" {
+                    w.write(&links);
+                } else {
+                    w.touch(&links);
                 }
                 w.step();
             }

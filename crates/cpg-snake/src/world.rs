@@ -27,8 +27,9 @@ pub(crate) struct World {
     pub(crate) links: Vec<RigidBodyHandle>,
     /// The links' state, head first, as rapier left it after the last physics step (or at
     /// placement): read once per step, so that the servos, wheels, blow-up checks, contact
-    /// test and sensor do not look each body up again. Only [`World::build`] and
-    /// [`World::step`] change the bodies' poses, and both refresh it.
+    /// test and sensor do not look each body up again. [`World::build`] and [`World::step`]
+    /// fill it; between two steps only the servos and wheels write the bodies, and only
+    /// their velocities, which the next step reads afresh with everything else.
     pub(crate) states: Vec<LinkState>,
 }
 

@@ -1,5 +1,5 @@
-//! The bare rapier2d world with the simulator's bodies, shared by the benchmark and the
-//! instruction-count example.
+//! The bare rapier2d world with the simulator's bodies, shared by the benchmark, the
+//! instruction-count example and the test of rapier's velocity-only access.
 
 use cpg_snake::{Point, Segment, Snake, SnakeParams, StartPose};
 use rapier2d::prelude::*;
@@ -125,6 +125,44 @@ pub fn bare(params: &SnakeParams, walls: &[Segment]) -> Bare {
 }
 
 impl Bare {
+    /// The handles of the links (the world's dynamic bodies).
+    pub fn links(&self) -> Vec<RigidBodyHandle> {
+        self.bodies
+            .iter()
+            .filter(|(_, b)| b.is_dynamic())
+            .map(|(h, _)| h)
+            .collect()
+    }
+
+    /// Writes each of `links`' velocity back through `&mut RigidBody`, as the servos and wheels
+    /// did before the velocity-only access: rapier then rebuilds its joint assembly in the next
+    /// step.
+    pub fn touch(&mut self, links: &[RigidBodyHandle]) {
+        for &h in links {
+            let v = self.bodies[h].linvel();
+            self.bodies[h].set_linvel(v, false);
+        }
+    }
+
+    /// Writes each of `links`' velocity back through rapier's velocity-only access, as the
+    /// servos and wheels do: rapier keeps its joint assembly.
+    pub fn write(&mut self, links: &[RigidBodyHandle]) {
+        for &h in links {
+            let mut rb = self
+                .bodies
+                .get_velocity_mut(h)
+                .expect("a link of this world");
+            let v = rb.linvel();
+            rb.set_linvel(v);
+        }
+    }
+
+    /// The bodies rapier quarantined in the last step (for a non-finite state).
+    #[allow(dead_code)] // Only the velocity-access test asks.
+    pub fn quarantined(&self) -> &[RigidBodyHandle] {
+        self.pipeline.quarantine().bodies()
+    }
+
     /// One bare physics step.
     pub fn step(&mut self) {
         self.pipeline.step(
