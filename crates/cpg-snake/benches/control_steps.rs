@@ -1,5 +1,7 @@
 //! Control steps per second of the whole simulator (servos, wheels, physics, blow-up checks,
-//! contact test and sensor) against the same bodies stepped by a bare rapier2d loop.
+//! contact test and sensor) against the same bodies stepped by a bare rapier2d loop, alone
+//! and with every link's velocity written each step through `&mut RigidBody` (touched) or
+//! through the velocity-only access (written).
 //!
 //! Each iteration runs 1000 control steps from the same start state in the crank course's
 //! walls (rebuilt outside the timed part), so every iteration simulates the same motion.
@@ -60,25 +62,22 @@ fn control_steps(c: &mut Criterion) {
                 )
             },
         );
-        group.bench_with_input(
-            BenchmarkId::new("bare_rapier_touched", substeps),
-            &params,
-            |b, p| {
+        for (name, written) in [
+            ("bare_rapier_touched", false),
+            ("bare_rapier_written", true),
+        ] {
+            group.bench_with_input(BenchmarkId::new(name, substeps), &params, |b, p| {
                 b.iter_batched(
                     || bare(p, &walls),
                     |mut w| {
-                        let links: Vec<_> = w
-                            .bodies
-                            .iter()
-                            .filter(|(_, b)| b.is_dynamic())
-                            .map(|(h, _)| h)
-                            .collect();
+                        let links = w.links();
                         for _ in 0..STEPS * p.substeps as u64 {
-                            // Touch every link as the servos and wheels do (a velocity write);
-                            // rapier then rebuilds its joint assembly in the next step.
-                            for &h in &links {
-                                let v = w.bodies[h].linvel();
-                                w.bodies[h].set_linvel(v, false);
+                            // Write every link's velocity as the servos and wheels do, through
+                            // `&mut RigidBody` (touched) or the velocity-only access (written).
+                            if written {
+                                w.write(&links);
+                            } else {
+                                w.touch(&links);
                             }
                             w.step();
                         }
@@ -86,8 +85,8 @@ fn control_steps(c: &mut Criterion) {
                     },
                     BatchSize::LargeInput,
                 )
-            },
-        );
+            });
+        }
     }
     group.finish();
 }
