@@ -272,6 +272,45 @@ impl Policy for FlatCpgPolicy {
         log_probability
     }
 
+    /// The per-step [`Policy::compatible_features`] over a whole trajectory, with the length
+    /// checks done once and the same arithmetic per step (bit for bit the same values).
+    fn compatible_features_batch(
+        &self,
+        theta: &[f64],
+        encodings: &[f64],
+        actions: &[usize],
+        block: Range<usize>,
+        features: &mut [f64],
+        log_probabilities: &mut [f64],
+    ) {
+        let n = self.dim();
+        let e = 1 + n;
+        let m = block.len();
+        assert!(
+            theta.len() == n
+                && encodings.len() == actions.len() * e
+                && features.len() == actions.len() * m
+                && log_probabilities.len() == actions.len()
+                && block.end <= n,
+            "FlatCpgPolicy::compatible_features_batch called with inconsistent lengths"
+        );
+        for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
+            let encoding = &encodings[t * e..(t + 1) * e];
+            let cos_phase = encoding[0];
+            let logit = cos_phase * dot(theta, &encoding[1..]) - LOGIT_BIAS;
+            let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
+            let scale = score * cos_phase;
+            let row = &mut features[t * m..(t + 1) * m];
+            for (slot, x) in row
+                .iter_mut()
+                .zip(&encoding[1 + block.start..1 + block.end])
+            {
+                *slot = scale * x;
+            }
+            *out = log_probability;
+        }
+    }
+
     fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
         self.check_lengths(theta, encoding);
         let logit = encoding[0] * dot(theta, &encoding[1..]) - LOGIT_BIAS;
@@ -399,6 +438,53 @@ pub(crate) mod tests {
                     1e-5,
                     1e-6,
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn flat_batch_features_equal_per_step_features_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        for policy in [FlatCpgPolicy::four(), FlatCpgPolicy::thirty_two()] {
+            let (n, e, steps) = (policy.parameter_dim(), policy.encoding_dim(), 50);
+            let theta: Vec<f64> = (0..n).map(|_| rng.random_range(-40.0..40.0)).collect();
+            let mut encodings = vec![0.0; steps * e];
+            let mut actions = vec![0; steps];
+            for t in 0..steps {
+                let observation = CpgObservation {
+                    lambda: rng.random_range(0.0..std::f64::consts::TAU),
+                    d: rng.random_range(0.0..1.2),
+                    nu: rng.random_range(0.0..std::f64::consts::TAU),
+                };
+                policy.encode(&observation, &mut encodings[t * e..(t + 1) * e]);
+                actions[t] = usize::from(rng.random_bool(0.5));
+            }
+            for block in [0..n, 1..n - 1, n - 1..n] {
+                let m = block.len();
+                let mut batch = vec![0.0; steps * m];
+                let mut batch_log = vec![0.0; steps];
+                policy.compatible_features_batch(
+                    &theta,
+                    &encodings,
+                    &actions,
+                    block.clone(),
+                    &mut batch,
+                    &mut batch_log,
+                );
+                for t in 0..steps {
+                    let mut single = vec![0.0; m];
+                    let log = policy.compatible_features(
+                        &theta,
+                        &encodings[t * e..(t + 1) * e],
+                        actions[t],
+                        block.clone(),
+                        &mut single,
+                    );
+                    assert_eq!(log.to_bits(), batch_log[t].to_bits(), "step {t}");
+                    for i in 0..m {
+                        assert_eq!(single[i].to_bits(), batch[t * m + i].to_bits(), "step {t}");
+                    }
+                }
             }
         }
     }

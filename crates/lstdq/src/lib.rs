@@ -51,6 +51,7 @@ mod statistics;
 mod stream;
 mod trace;
 mod trajectory;
+mod upper_state;
 
 pub use error::LstdError;
 pub use params::{LstdParams, RestartConvention};

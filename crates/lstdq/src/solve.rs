@@ -93,6 +93,7 @@ impl Statistics {
             return Err(LstdError::NonFiniteStatistics);
         }
         let lu = m.partial_piv_lu();
+        crate::upper_state::clear_upper_state();
         let u = lu.U();
         if (0..q).any(|i| u[(i, i)] == 0.0) {
             return Err(LstdError::Singular {
@@ -100,6 +101,7 @@ impl Statistics {
             });
         }
         let inverse = lu.inverse();
+        crate::upper_state::clear_upper_state();
         if !all_finite(inverse.as_ref()) {
             return Err(LstdError::Singular {
                 condition: f64::INFINITY,
@@ -117,6 +119,7 @@ impl Statistics {
         }
         let rhs = MatRef::from_column_major_slice(self.b(), q, 1);
         let x = lu.solve(rhs);
+        crate::upper_state::clear_upper_state();
         let w: Vec<f64> = (0..q).map(|i| x[(i, 0)]).collect();
         if w.iter().any(|v| !v.is_finite()) {
             return Err(LstdError::Singular {

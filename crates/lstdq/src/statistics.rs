@@ -409,4 +409,6 @@ fn multiply_block(
     let z = MatRef::from_column_major_slice(&z_block[..q * cols], q, cols);
     let d = MatRef::from_column_major_slice(&d_block[..(q + 1) * cols], q + 1, cols);
     matmul(a_aug.as_mut(), Accum::Add, z, d.transpose(), 1.0, par);
+    // The trace recursion resumes with scalar code (see `upper_state`).
+    crate::upper_state::clear_upper_state();
 }

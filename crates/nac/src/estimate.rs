@@ -5,14 +5,13 @@
 use std::ops::Range;
 use std::time::{Duration, Instant};
 
+use crate::record::saturated_log_probability;
 use lstdq::{
     AdvantageTrajectory, LstdError, LstdParams, Par, RestartConvention, SolveOptions,
     StatisticsBuilder,
 };
 
-use crate::{
-    DeltaScale, ImportanceWeights, NacError, NaturalGradient, Policy, SATURATION, TrajectoryStore,
-};
+use crate::{DeltaScale, ImportanceWeights, NacError, NaturalGradient, Policy, TrajectoryStore};
 
 /// Per-decision weights below this are counted as zero in the effective sample size.
 const TINY_WEIGHT: f64 = 1e-150;
@@ -101,17 +100,15 @@ impl Workspace {
         let mut saturated = 0usize;
         self.log_weights.clear();
         let result = (|| {
-            // Lines 15-18 for every trajectory first, then the critic: the two phases are
-            // kept apart because the critic's wide-vector matrix products leave the CPU in a
-            // state in which the scalar code of the recomputation runs many times slower
-            // (measured: 20x on this machine) when the two are interleaved.
-            let clock = Instant::now();
+            // Lines 15-18 and 20-27 trajectory by trajectory: the recomputed features of
+            // one trajectory go into the critic while they are still in the cache.
             let total: usize = store.iter().map(|t| t.len()).sum();
             self.features.resize(total * m, 0.0);
             self.log_pi.resize(total, 0.0);
             self.rho.resize(total, 0.0);
             let mut offset = 0;
             for trajectory in store.iter() {
+                let clock = Instant::now();
                 let t_len = trajectory.len();
                 let features = &mut self.features[offset * m..(offset + t_len) * m];
                 let log_pi = &mut self.log_pi[offset..offset + t_len];
@@ -130,8 +127,7 @@ impl Workspace {
                 let mut log_weight = 0.0;
                 let mut c = 0.0;
                 for t in 0..t_len {
-                    let probability = log_pi[t].exp();
-                    if !(SATURATION..=1.0 - SATURATION).contains(&probability) {
+                    if saturated_log_probability(log_pi[t]) {
                         saturated += 1;
                     }
                     let log_rho = if unit_weights {
@@ -158,15 +154,10 @@ impl Workspace {
                     c_sq += c * c;
                 }
                 self.log_weights.push(log_weight);
-                offset += t_len;
-            }
-            recompute_time += clock.elapsed();
+                recompute_time += clock.elapsed();
 
-            // Lines 20-27: the statistics of every trajectory.
-            let clock = Instant::now();
-            let mut offset = 0;
-            for trajectory in store.iter() {
-                let t_len = trajectory.len();
+                // Lines 20-27: the statistics of this trajectory.
+                let clock = Instant::now();
                 let view = AdvantageTrajectory::new(
                     p,
                     trajectory.value_features(),
@@ -178,9 +169,9 @@ impl Workspace {
                 .with_rho(&self.rho[offset..offset + t_len])
                 .with_start_weights(trajectory.start_weights());
                 builder.add_advantage(&view).map_err(critic_error)?;
+                critic_time += clock.elapsed();
                 offset += t_len;
             }
-            critic_time += clock.elapsed();
             if self.log_weights.is_empty() {
                 return Err(NacError::NoTrajectories);
             }

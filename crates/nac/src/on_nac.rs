@@ -10,9 +10,10 @@ use crate::collect::collect;
 use crate::estimate::{euclidean_norm, fisher_quadratic, scaled_solve};
 use crate::learner::{LearnerState, learner_state_accessors};
 use crate::off_nac::{apply_step, check_theta};
+use crate::record::saturated_log_probability;
 use crate::{
     Environment, EpisodeRecord, Iteration, Learner, LearningConstants, NacError, NaturalGradient,
-    Policy, SATURATION, TrajectoryStore, ValidOnNacConfig,
+    Policy, TrajectoryStore, ValidOnNacConfig,
 };
 
 /// On-NAC: LSTD-Q(lambda) on samples of the current policy only, one update per episode.
@@ -83,7 +84,7 @@ impl<P: Policy> OnNac<P> {
         let saturated = self
             .log_pi
             .iter()
-            .filter(|lp| !(SATURATION..=1.0 - SATURATION).contains(&lp.exp()))
+            .filter(|&&lp| saturated_log_probability(lp))
             .count();
         let recompute_time = clock.elapsed();
 

@@ -61,6 +61,26 @@ pub struct NaturalGradient {
 /// in [`NaturalGradient::saturated_share`].
 pub const SATURATION: f64 = 1e-3;
 
+/// Whether pi = exp(`log_probability`) lies outside [SATURATION, 1 - SATURATION], decided on
+/// the logarithm where it is farther than 1e-9 from ln(SATURATION) and ln(1 - SATURATION) and
+/// by the exponential itself nearer, so that the answer is always the one `exp` gives but the
+/// exponential is computed only near the bounds. (exp's error, a few units in the last place,
+/// moves a bound by about 1e-16 in the logarithm; the constants below are correctly rounded.)
+pub(crate) fn saturated_log_probability(log_probability: f64) -> bool {
+    // ln(1e-3) and ln(1 - 1e-3).
+    const LOW: f64 = -6.907_755_278_982_137;
+    const HIGH: f64 = -0.001_000_500_333_583_533_5;
+    const MARGIN: f64 = 1e-9;
+    if !(LOW - MARGIN..=HIGH + MARGIN).contains(&log_probability) {
+        // Also NaN, as the exponential would say.
+        true
+    } else if (LOW + MARGIN..HIGH - MARGIN).contains(&log_probability) {
+        false
+    } else {
+        !(SATURATION..=1.0 - SATURATION).contains(&log_probability.exp())
+    }
+}
+
 /// Why a policy-improvement iteration held theta: the critic's error.
 ///
 /// In memory `error` is the typed [`LstdError`] (match on `Singular`, `IllConditioned`, ...);
@@ -225,5 +245,41 @@ impl EpisodeRecord {
                 .filter_map(Iteration::gradient)
                 .map(|g| g.recompute_time + g.critic_time)
                 .sum::<Duration>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{SATURATION, saturated_log_probability};
+
+    /// The shortcut against the exponential it replaces: on a dense grid through both bounds
+    /// (steps of 1e-12 over +-1e-8 around each), on the neighbouring floats of each bound's
+    /// logarithm, and on a wide sweep of log-probabilities, the answers agree everywhere.
+    #[test]
+    fn saturation_on_the_logarithm_agrees_with_the_exponential() {
+        let by_exp = |lp: f64| !(SATURATION..=1.0 - SATURATION).contains(&lp.exp());
+        let mut points: Vec<f64> = Vec::new();
+        for bound in [SATURATION.ln(), (1.0 - SATURATION).ln()] {
+            points.extend((-10_000..=10_000).map(|k| bound + k as f64 * 1e-12));
+            let mut x = bound;
+            for _ in 0..1000 {
+                x = f64::from_bits(x.to_bits() + 1);
+                points.push(x);
+            }
+            let mut x = bound;
+            for _ in 0..1000 {
+                x = f64::from_bits(x.to_bits() - 1);
+                points.push(x);
+            }
+        }
+        points.extend((0..=200_000).map(|k| -(k as f64) * 1e-4));
+        points.extend([0.0, -0.0, -1e-300, -745.0, -1e300, f64::NEG_INFINITY, f64::NAN, 1.0]);
+        let mut near = 0;
+        for &lp in &points {
+            assert_eq!(saturated_log_probability(lp), by_exp(lp), "log pi = {lp:e}");
+            near += usize::from(by_exp(lp) != by_exp(lp - 1e-8));
+        }
+        // The grid does cross each bound (so the comparison is not vacuous there).
+        assert!(near >= 2, "{near}");
     }
 }
