@@ -41,7 +41,8 @@ impl Scale {
 }
 
 /// The step rules of Algorithm 2, line 31, by name on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum StepRule {
     /// theta += alpha eta, as printed.
     Plain,
@@ -81,6 +82,26 @@ pub struct Overrides {
     pub unit_weights: bool,
 }
 
+impl StepRule {
+    /// The rule with step length (or factor) `alpha` and, for the Fisher step, damping `eps`.
+    pub fn step_size(self, alpha: f64, damping: f64) -> StepSize {
+        match self {
+            StepRule::Plain => StepSize::Plain { alpha },
+            StepRule::Normalised => StepSize::Normalised { alpha },
+            StepRule::Fisher => StepSize::FisherNormalised { alpha, damping },
+        }
+    }
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            StepRule::Plain => "plain",
+            StepRule::Normalised => "normalised",
+            StepRule::Fisher => "fisher",
+        }
+    }
+}
+
 impl Overrides {
     /// Refuses values no learner accepts, before any run starts.
     pub fn check(&self) -> Result<()> {
@@ -114,11 +135,7 @@ impl Overrides {
                 StepSize::FisherNormalised { damping, .. } => damping,
                 _ => FAITHFUL_DAMPING,
             };
-            *step = match rule {
-                StepRule::Plain => StepSize::Plain { alpha },
-                StepRule::Normalised => StepSize::Normalised { alpha },
-                StepRule::Fisher => StepSize::FisherNormalised { alpha, damping },
-            };
+            *step = rule.step_size(alpha, damping);
         }
         if let Some(eps) = self.damping
             && let StepSize::FisherNormalised { damping, .. } =

@@ -28,12 +28,11 @@ use bench_tasks::experiments::{
     max_abs_leaf_coefficient,
 };
 use bench_tasks::statistics::{Bootstrap, Interval, interquartile_mean, mean, wilson};
-use nac::StepSize;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::experiments::{ExperimentPlan, MethodPlan};
+use crate::experiments::{ExperimentPlan, MethodPlan, StepRule};
 use crate::store::{RunRecord, Shard, load_runs, write_atomic};
 use crate::summary::git_revision;
 
@@ -93,6 +92,10 @@ pub struct TuneArgs {
     /// The grid's alphas (comma-separated; default: `GRID_ALPHAS`).
     #[arg(long, value_delimiter = ',', num_args = 1..)]
     alphas: Vec<f64>,
+    /// The step rule of every candidate: the Fisher-normalised step (default), or the plain
+    /// or Euclidean-normalised one, which have no damping (then --dampings must not be given).
+    #[arg(long, value_enum, default_value = "fisher")]
+    step: StepRule,
     /// The grid's dampings eps (comma-separated; default: `GRID_DAMPINGS`).
     #[arg(long, visible_alias = "damping", value_delimiter = ',', num_args = 1..)]
     dampings: Vec<f64>,
@@ -104,6 +107,8 @@ pub struct TuneArgs {
 /// The axes of a grid: every alpha with every damping with every delta.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Axes {
+    /// The step rule of every candidate.
+    pub step: StepRule,
     /// alpha of the Fisher-normalised step.
     pub alphas: Vec<f64>,
     /// eps, the damping of the step.
@@ -116,6 +121,7 @@ impl Axes {
     /// The declared grid: [`GRID_ALPHAS`] x [`GRID_DAMPINGS`] x [`GRID_DELTAS`].
     pub fn declared() -> Axes {
         Axes {
+            step: StepRule::Fisher,
             alphas: GRID_ALPHAS.to_vec(),
             dampings: GRID_DAMPINGS.to_vec(),
             deltas: GRID_DELTAS.to_vec(),
@@ -146,9 +152,21 @@ impl Axes {
             }
             Ok(values)
         };
+        let dampings = if args.step == StepRule::Fisher {
+            pick(&args.dampings, declared.dampings, "dampings", true)?
+        } else if args.dampings.is_empty() {
+            // One placeholder value: the rule has no damping.
+            vec![0.0]
+        } else {
+            bail!(
+                "--dampings applies to the Fisher-normalised step only, not to --step {}",
+                args.step.name()
+            );
+        };
         Ok(Axes {
+            step: args.step,
             alphas: pick(&args.alphas, declared.alphas, "alphas", false)?,
-            dampings: pick(&args.dampings, declared.dampings, "dampings", true)?,
+            dampings,
             deltas: pick(&args.deltas, declared.deltas, "deltas", false)?,
         })
     }
@@ -162,11 +180,13 @@ fn parse_experiment(name: &str) -> Result<Experiment> {
 /// One point of the grid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Candidate {
+    /// The step rule.
+    pub step: StepRule,
     /// alpha of the Fisher-normalised step.
     pub alpha: f64,
     /// delta per sample.
     pub delta: f64,
-    /// eps, the damping of the step.
+    /// eps, the damping of the Fisher-normalised step (0 and unused for the other rules).
     pub damping: f64,
 }
 
@@ -179,6 +199,7 @@ impl Candidate {
             for &damping in &axes.dampings {
                 for &delta in &axes.deltas {
                     grid.push(Candidate {
+                        step: axes.step,
                         alpha,
                         delta,
                         damping,
@@ -189,26 +210,40 @@ impl Candidate {
         grid
     }
 
-    /// The run directory's name of `method` at this point.
+    /// The run directory's name of `method` at this point (the Fisher step's names carry
+    /// no rule, the others' do).
     pub fn name(&self, method: Method) -> String {
-        format!(
-            "{}_alpha{}_delta{}_eps{}",
-            method.name(),
-            self.alpha,
-            self.delta,
-            self.damping
-        )
+        match self.step {
+            StepRule::Fisher => format!(
+                "{}_alpha{}_delta{}_eps{}",
+                method.name(),
+                self.alpha,
+                self.delta,
+                self.damping
+            ),
+            rule => format!(
+                "{}_{}_alpha{}_delta{}",
+                method.name(),
+                rule.name(),
+                self.alpha,
+                self.delta
+            ),
+        }
+    }
+
+    /// eps as the tables show it ("-" for a rule without damping).
+    fn damping_label(&self) -> String {
+        match self.step {
+            StepRule::Fisher => self.damping.to_string(),
+            _ => "-".to_string(),
+        }
     }
 
     /// The settings of `method` at this point.
     pub fn settings(&self, method: Method) -> MethodSettings {
-        let mut settings = MethodSettings::with_profile(method, Profile::Faithful)
-            .with_alpha(self.alpha)
-            .with_delta(self.delta);
-        settings.constants_mut().step_size = StepSize::FisherNormalised {
-            alpha: self.alpha,
-            damping: self.damping,
-        };
+        let mut settings =
+            MethodSettings::with_profile(method, Profile::Faithful).with_delta(self.delta);
+        settings.constants_mut().step_size = self.step.step_size(self.alpha, self.damping);
         settings
     }
 }
@@ -623,10 +658,11 @@ fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result
 
 fn markdown(record: &TuneRecord) -> String {
     let mut s = format!(
-        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} (Fisher-normalised step) x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per training run: {} learning episodes per method; held-out runs of {} episodes. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
+        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} ({} step) x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per training run: {} learning episodes per method; held-out runs of {} episodes. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
         record.experiment.name(),
         record.profile.name(),
         record.axes.alphas,
+        record.axes.step.name(),
         record.axes.dampings,
         record.axes.deltas,
         record.first_round_runs,
@@ -649,7 +685,7 @@ fn markdown(record: &TuneRecord) -> String {
                     "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} |\n",
                     round.round,
                     sc.candidate.alpha,
-                    sc.candidate.damping,
+                    sc.candidate.damping_label(),
                     sc.candidate.delta,
                     sc.runs,
                     sc.successes,
@@ -670,7 +706,7 @@ fn markdown(record: &TuneRecord) -> String {
                 s += &format!(
                     "\nChosen: alpha = {}, eps = {}, delta = {}. Held out: {}/{} successful (Wilson 95 % [{:.2}, {:.2}]), {} with a pass; first pass mean {}, IQM {} (bootstrap 95 %); {} runaway runs, max |Theta| {}.\n",
                     c.alpha,
-                    c.damping,
+                    c.damping_label(),
                     c.delta,
                     h.successes,
                     h.runs,
@@ -686,7 +722,9 @@ fn markdown(record: &TuneRecord) -> String {
             (Some(c), None) => {
                 s += &format!(
                     "\nChosen: alpha = {}, eps = {}, delta = {}.\n",
-                    c.alpha, c.damping, c.delta
+                    c.alpha,
+                    c.damping_label(),
+                    c.delta
                 );
             }
             (None, _) => s += "\nNo choice yet: a round is incomplete.\n",
@@ -703,10 +741,12 @@ fn leak(name: String) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nac::StepSize;
 
     fn s(alpha: f64, successes: usize, mean_first_pass: f64) -> Score {
         Score {
             candidate: Candidate {
+                step: StepRule::Fisher,
                 alpha,
                 delta: 0.0,
                 damping: 0.0,
@@ -771,6 +811,7 @@ mod tests {
     #[test]
     fn a_run_whose_coefficients_run_away_is_not_a_success() {
         let c = Candidate {
+            step: StepRule::Fisher,
             alpha: 0.3,
             delta: 1e-2,
             damping: 1e-2,
@@ -832,6 +873,19 @@ mod tests {
         assert_eq!(axes.deltas, GRID_DELTAS.to_vec());
         assert_eq!(Candidate::grid(&axes).len(), 2 * GRID_DELTAS.len());
         assert!(parse(&["--dampings", "0"]).is_ok());
+        // The plain step has no damping: one placeholder, and a given one is refused.
+        let plain = parse(&["--step", "plain", "--alphas", "30,100"]).unwrap();
+        assert_eq!((plain.step, plain.dampings.len()), (StepRule::Plain, 1));
+        let c = Candidate::grid(&plain)[1];
+        assert_eq!(
+            c.settings(Method::Hierarchical).constants().step_size,
+            StepSize::Plain { alpha: 30.0 }
+        );
+        assert_eq!(
+            c.name(Method::Hierarchical),
+            "hierarchical_plain_alpha30_delta0.01"
+        );
+        assert!(parse(&["--step", "plain", "--dampings", "0.1"]).is_err());
         for bad in [
             &["--alphas", "0"][..],
             &["--deltas=-1e-2"],
