@@ -23,6 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::store::{load_runs, write_atomic};
+use crate::tune::{held_out_plan_name, recorded_choice};
 
 /// Bootstrap resamples of every interval.
 pub const RESAMPLES: usize = 5000;
@@ -35,6 +36,20 @@ pub struct ClaimsArgs {
     /// Seed of the bootstrap.
     #[arg(long, default_value_t = 2026)]
     seed: u64,
+    /// Read each method's held-out runs of `cargo xtask tune` (DIR/tune/EXPERIMENT/tune.json
+    /// names the choice) instead of the runs of `reproduce`; an experiment without a tuning
+    /// has no data.
+    #[arg(long)]
+    tuned: bool,
+}
+
+/// Where the claims read their runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// `DIR/EXPERIMENT/METHOD/`, the runs of `reproduce`.
+    Reproduction,
+    /// The held-out runs of each method's tuned constants.
+    Tuned,
 }
 
 /// Writes `claims.json` and `claims.md` into the directory and prints the table.
@@ -42,7 +57,12 @@ pub fn run(args: &ClaimsArgs) -> Result<()> {
     if !args.dir.is_dir() {
         bail!("{} is not a directory of results", args.dir.display());
     }
-    let table = claims(&args.dir, args.seed)?;
+    let source = if args.tuned {
+        Source::Tuned
+    } else {
+        Source::Reproduction
+    };
+    let table = claims(&args.dir, args.seed, source)?;
     let text = markdown(&table);
     write_atomic(
         &args.dir.join("claims.json"),
@@ -167,12 +187,22 @@ pub const CLAIMS: [(&str, Method, Method); 3] = [
 
 /// The claims table from the run files under `dir`; `episodes` per experiment is read from
 /// the runs (the length of their records). Seeded: the same files give the same intervals.
-pub fn claims(dir: &Path, seed: u64) -> Result<Vec<Claim>> {
+pub fn claims(dir: &Path, seed: u64, source: Source) -> Result<Vec<Claim>> {
     let mut out = Vec::new();
     for (i, (claim, x, y)) in CLAIMS.into_iter().enumerate() {
         let experiment = x.experiment();
         let load = |m: Method| -> Result<(Vec<RunResult>, usize)> {
-            let runs = load_runs(dir, experiment.name(), m.name())?;
+            let runs = match source {
+                Source::Reproduction => load_runs(dir, experiment.name(), m.name())?,
+                Source::Tuned => match recorded_choice(dir, m)? {
+                    Some(choice) => load_runs(
+                        &dir.join("tune"),
+                        &held_out_plan_name(experiment),
+                        &choice.name(m),
+                    )?,
+                    None => Vec::new(),
+                },
+            };
             let episodes = runs
                 .iter()
                 .map(|r| r.outcome.episodes.len())

@@ -41,7 +41,17 @@ impl Scale {
 }
 
 /// The step rules of Algorithm 2, line 31, by name on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum StepRule {
     /// theta += alpha eta, as printed.
@@ -49,6 +59,7 @@ pub enum StepRule {
     /// theta += alpha eta / |eta|.
     Normalised,
     /// theta += alpha eta / sqrt(eta' (F + eps I) eta).
+    #[default]
     Fisher,
 }
 

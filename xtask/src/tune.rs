@@ -178,9 +178,10 @@ fn parse_experiment(name: &str) -> Result<Experiment> {
 }
 
 /// One point of the grid.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Candidate {
-    /// The step rule.
+    /// The step rule (the Fisher-normalised step in records that predate the choice).
+    #[serde(default)]
     pub step: StepRule,
     /// alpha of the Fisher-normalised step.
     pub alpha: f64,
@@ -456,7 +457,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
             tuning.choice = chosen.first().copied();
         }
         if held_out > 0 {
-            let name = leak(format!("{}-held-out", experiment.name()));
+            let name = leak(held_out_plan_name(experiment));
             let plan = ExperimentPlan {
                 name,
                 title: "tuning: the chosen constants on held-out seeds",
@@ -617,6 +618,39 @@ pub fn rank(scores: &mut [Score]) {
             .cmp(&a.successes)
             .then(a.mean_first_pass.total_cmp(&b.mean_first_pass))
     });
+}
+
+/// The directory name of the held-out runs of `experiment`'s tuning.
+pub fn held_out_plan_name(experiment: Experiment) -> String {
+    format!("{}-held-out", experiment.name())
+}
+
+/// The choice of `method` recorded in `OUT/tune/EXPERIMENT/tune.json`, if the tuning has
+/// made one.
+pub fn recorded_choice(out: &Path, method: Method) -> Result<Option<Candidate>> {
+    let file = out
+        .join("tune")
+        .join(method.experiment().name())
+        .join("tune.json");
+    let bytes = match std::fs::read(&file) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(anyhow::Error::new(e).context(format!("reading {}", file.display()))),
+    };
+    let record: serde_json::Value = serde_json::from_slice(&bytes)
+        .map_err(|e| anyhow::anyhow!("{}: not a tuning record: {e}", file.display()))?;
+    let Some(entry) = record["methods"]
+        .as_array()
+        .and_then(|ms| ms.iter().find(|m| m["method"] == method.name()))
+    else {
+        return Ok(None);
+    };
+    if entry["choice"].is_null() {
+        return Ok(None);
+    }
+    let choice = serde_json::from_value(entry["choice"].clone())
+        .map_err(|e| anyhow::anyhow!("{}: the choice of {}: {e}", file.display(), method.name()))?;
+    Ok(Some(choice))
 }
 
 fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result<Option<HeldOut>> {
@@ -934,6 +968,47 @@ mod tests {
             assert_eq!(settings.method, method);
         }
         assert_ne!(c.name(Method::OffNac), c.name(Method::OnNac));
+    }
+
+    #[test]
+    fn the_recorded_choice_is_read_back_also_from_records_without_a_step_rule() {
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(recorded_choice(dir.path(), Method::OffNac).unwrap(), None);
+        let file = dir.path().join("tune/table1/tune.json");
+        std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+        // A record written before the step rule was an axis: the Fisher step.
+        std::fs::write(
+            &file,
+            r#"{"methods": [
+                {"method": "off-nac", "choice": {"alpha": 1.0, "delta": 0.1, "damping": 0.0001}},
+                {"method": "on-nac", "choice": null}
+            ]}"#,
+        )
+        .unwrap();
+        let off = recorded_choice(dir.path(), Method::OffNac)
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            off,
+            Candidate {
+                step: StepRule::Fisher,
+                alpha: 1.0,
+                delta: 0.1,
+                damping: 1e-4
+            }
+        );
+        assert_eq!(
+            off.name(Method::OffNac),
+            "off-nac_alpha1_delta0.1_eps0.0001"
+        );
+        assert_eq!(recorded_choice(dir.path(), Method::OnNac).unwrap(), None);
+        assert_eq!(
+            recorded_choice(dir.path(), Method::OnNacUnbiased).unwrap(),
+            None
+        );
+        std::fs::write(&file, "not json").unwrap();
+        let e = recorded_choice(dir.path(), Method::OffNac).unwrap_err();
+        assert!(e.to_string().contains("not a tuning record"), "{e}");
     }
 
     #[test]
