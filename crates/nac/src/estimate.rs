@@ -100,15 +100,19 @@ impl Workspace {
         let mut saturated = 0usize;
         self.log_weights.clear();
         let result = (|| {
-            // Lines 15-18 and 20-27 trajectory by trajectory: the recomputed features of
-            // one trajectory go into the critic while they are still in the cache.
+            // Lines 15-18 for every trajectory first, then the critic. The two phases were
+            // first kept apart because faer's products left the vector registers in a state
+            // that made the scalar recomputation after them about 20 times slower; lstdq
+            // now clears that state after every product, but interleaving the two trajectory
+            // by trajectory still measured slower at q = 64 (median 78-83 ms against
+            // 62-65 ms) and no faster at q = 8, so they stay apart.
+            let clock = Instant::now();
             let total: usize = store.iter().map(|t| t.len()).sum();
             self.features.resize(total * m, 0.0);
             self.log_pi.resize(total, 0.0);
             self.rho.resize(total, 0.0);
             let mut offset = 0;
             for trajectory in store.iter() {
-                let clock = Instant::now();
                 let t_len = trajectory.len();
                 let features = &mut self.features[offset * m..(offset + t_len) * m];
                 let log_pi = &mut self.log_pi[offset..offset + t_len];
@@ -154,10 +158,15 @@ impl Workspace {
                     c_sq += c * c;
                 }
                 self.log_weights.push(log_weight);
-                recompute_time += clock.elapsed();
+                offset += t_len;
+            }
+            recompute_time += clock.elapsed();
 
-                // Lines 20-27: the statistics of this trajectory.
-                let clock = Instant::now();
+            // Lines 20-27: the statistics of every trajectory.
+            let clock = Instant::now();
+            let mut offset = 0;
+            for trajectory in store.iter() {
+                let t_len = trajectory.len();
                 let view = AdvantageTrajectory::new(
                     p,
                     trajectory.value_features(),
@@ -169,9 +178,9 @@ impl Workspace {
                 .with_rho(&self.rho[offset..offset + t_len])
                 .with_start_weights(trajectory.start_weights());
                 builder.add_advantage(&view).map_err(critic_error)?;
-                critic_time += clock.elapsed();
                 offset += t_len;
             }
+            critic_time += clock.elapsed();
             if self.log_weights.is_empty() {
                 return Err(NacError::NoTrajectories);
             }

@@ -273,7 +273,16 @@ mod tests {
             }
         }
         points.extend((0..=200_000).map(|k| -(k as f64) * 1e-4));
-        points.extend([0.0, -0.0, -1e-300, -745.0, -1e300, f64::NEG_INFINITY, f64::NAN, 1.0]);
+        points.extend([
+            0.0,
+            -0.0,
+            -1e-300,
+            -745.0,
+            -1e300,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1.0,
+        ]);
         let mut near = 0;
         for &lp in &points {
             assert_eq!(saturated_log_probability(lp), by_exp(lp), "log pi = {lp:e}");
