@@ -98,3 +98,14 @@ class NativeCritic:
 
 def rust_step_seconds(start: str, seed: int, steps: int, actions: list[int]) -> float:
     """Wall time of `steps` task steps in a Rust loop (the speed script's baseline)."""
+
+def rust_vector_seconds(
+    start: str,
+    seed: int,
+    num_envs: int,
+    num_threads: int,
+    max_episode_steps: int | None,
+    steps: int,
+    actions: list[int],
+) -> float:
+    """Wall time of `steps` vector steps in a Rust loop (the vector form's baseline)."""

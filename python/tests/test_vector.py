@@ -68,6 +68,33 @@ def test_vector_equals_single_environments():
     assert terminated.any() and truncated.any(), "the run must exercise both episode ends"
 
 
+def test_vector_same_for_every_thread_count():
+    # Five sub-environments cut into shares of 3 + 2 (2 threads), 2 + 2 + 1 (3 and 4 threads:
+    # one pool thread without a share) and 1 each (8 threads: three without), with a 60-step
+    # limit so that every share resets its sub-environments several times; every output must
+    # equal the one-thread run (itself compared with single environments above) bit for bit.
+    n, seed, steps, limit = 5, 3, 400, 60
+    rng = np.random.default_rng(11)
+    actions = (rng.random((steps, n)) < 0.05).astype(np.int64)
+
+    def run(threads):
+        env = gym.make_vec(ENV, num_envs=n, max_episode_steps=limit, num_threads=threads)
+        out = [env.reset(seed=seed)]
+        out += [env.step(a) for a in actions]
+        env.close()
+        return out
+
+    expected = run(1)
+    assert sum(int(o[3].sum()) for o in expected[1:]) >= 5 * (steps // (limit + 1))
+    for threads in (2, 3, 4, 8):
+        got = run(threads)
+        for t, (g, e) in enumerate(zip(got, expected)):
+            g_arrays = list(g[:-1]) + [g[-1][k] for k in sorted(g[-1])]
+            e_arrays = list(e[:-1]) + [e[-1][k] for k in sorted(e[-1])]
+            for g_array, e_array in zip(g_arrays, e_arrays, strict=True):
+                np.testing.assert_array_equal(g_array, e_array, err_msg=f"{threads} threads, step {t}")
+
+
 def test_vector_metadata_spaces_and_info():
     env = gym.make_vec(ENV, num_envs=4)
     assert env.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP

@@ -12,11 +12,11 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 
 use hier_policy::cpg::{IMPULSE, NO_IMPULSE};
 
 use crate::render::{self, Picture};
+use crate::shares;
 
 /// Length of the observation vector: (cos Lambda, sin Lambda, d, cos nu, sin nu).
 pub const OBSERVATION_DIM: usize = 5;
@@ -330,22 +330,19 @@ pub struct CrankVectorCore {
 }
 
 impl CrankVectorCore {
-    /// Carries out one command per sub-environment, in contiguous shares on the pool.
+    /// Carries out one command per sub-environment, in contiguous shares: the first on the
+    /// calling thread, each other one always on the same pool thread (see `shares`).
     fn advance(&mut self, commands: &[Command]) -> Result<(), TaskError> {
         let (start, limit) = (self.start, self.max_episode_steps);
-        let work = |(slot, command): (&mut Slot, &Command)| slot.advance(command, start, limit);
+        let work = |slots: &mut [Slot], commands: &[Command]| {
+            slots
+                .iter_mut()
+                .zip(commands)
+                .try_for_each(|(slot, command)| slot.advance(command, start, limit))
+        };
         match &self.pool {
-            None => self.slots.iter_mut().zip(commands).try_for_each(work),
-            Some(pool) => {
-                let share = self.slots.len().div_ceil(pool.current_num_threads());
-                pool.install(|| {
-                    self.slots
-                        .par_iter_mut()
-                        .zip(commands.par_iter())
-                        .with_min_len(share.max(1))
-                        .try_for_each(work)
-                })
-            }
+            None => work(&mut self.slots, commands),
+            Some(pool) => shares::for_each_share(pool, &mut self.slots, commands, work),
         }
     }
 
@@ -400,10 +397,11 @@ impl CrankVectorCore {
                 "max_episode_steps must be at least 1 (or None)",
             ));
         }
+        // The calling thread steps the first share itself, so the pool has one thread less.
         let pool = if num_threads > 1 {
             Some(
                 rayon::ThreadPoolBuilder::new()
-                    .num_threads(num_threads)
+                    .num_threads(num_threads - 1)
                     .thread_name(|i| format!("offnac-vector-{i}"))
                     .build()
                     .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
@@ -525,6 +523,60 @@ pub fn rust_step_seconds(
                 seed += 1;
                 episode = Episode::begin(start, seed)?.0;
             }
+        }
+        Ok(begin.elapsed().as_secs_f64())
+    })
+    .map_err(task_error)
+}
+
+/// The vector form's baseline in `python/bench/speed.py`: `steps` vector steps of `num_envs`
+/// tasks on `num_threads` threads, the work of `CrankVectorCore.step` (the same shares on the
+/// same threads, the next-step autoreset) without Python or numpy. Every sub-environment takes
+/// the action `actions[t % len]` at step t; the episodes take the seeds seed, seed + 1, ... in
+/// the order they begin. Returns the wall time of the steps after the first reset in seconds;
+/// the GIL is released meanwhile.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub fn rust_vector_seconds(
+    py: Python<'_>,
+    start: &str,
+    seed: u64,
+    num_envs: usize,
+    num_threads: usize,
+    max_episode_steps: Option<u64>,
+    steps: u64,
+    actions: Vec<i64>,
+) -> PyResult<f64> {
+    let mut core = CrankVectorCore::new(num_envs, start, max_episode_steps, num_threads)?;
+    if actions.is_empty() {
+        return Err(PyValueError::new_err("actions must not be empty"));
+    }
+    let actions = actions
+        .into_iter()
+        .map(action_index)
+        .collect::<PyResult<Vec<usize>>>()?;
+    py.detach(|| {
+        let mut seeds = seed..;
+        let mut commands: Vec<Command> = (0..num_envs)
+            .map(|_| Command {
+                action: 0,
+                reset: seeds.next(),
+            })
+            .collect();
+        core.advance(&commands)?;
+        let begin = std::time::Instant::now();
+        for t in 0..steps {
+            let action = actions[t as usize % actions.len()];
+            for (command, slot) in commands.iter_mut().zip(&core.slots) {
+                command.action = action;
+                command.reset = if slot.record.terminated || slot.truncated {
+                    seeds.next()
+                } else {
+                    None
+                };
+            }
+            core.advance(&commands)?;
+            std::hint::black_box(&core.slots);
         }
         Ok(begin.elapsed().as_secs_f64())
     })

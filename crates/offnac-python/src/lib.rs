@@ -21,6 +21,7 @@ pub mod critics;
 pub mod env;
 pub mod policy;
 mod render;
+mod shares;
 
 use pyo3::prelude::*;
 
@@ -32,6 +33,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<policy::NativePolicy>()?;
     m.add_class::<critics::NativeCritic>()?;
     m.add_function(wrap_pyfunction!(env::rust_step_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(env::rust_vector_seconds, m)?)?;
     m.add("OBSERVATION_DIM", env::OBSERVATION_DIM)?;
     m.add("D_MAX", env::D_MAX)?;
     m.add("THETA_BEFORE", hier_policy::THETA_BEFORE.to_vec())?;
