@@ -9,7 +9,12 @@ Measured (best of --repeats interleaved rounds; every round is kept in the JSON)
    in a Rust loop (``offnac._native.rust_step_seconds``): the binding's overhead is the ratio
    of the Rust rate to the Python rate;
 2. the native vector form, N sub-environments on 1 and on 2 threads, against the single
-   environment's rate;
+   environment's rate (the target: 2 threads at least 1.7x one bare environment), and the
+   same vector steps in a Rust loop (``offnac._native.rust_vector_seconds``, the same shares
+   on the same threads without Python or numpy), so that a missing speed-up can be placed:
+   in the threads themselves or in the Python side of a step. For every vector round the
+   CPUs the process had and the CPUs the rest of the machine used meanwhile are kept;
+   2 threads can only reach 2x when the first is near 2 and the second near 0;
 3. the batch critic, off-policy LSTDQ(lambda) with traces, q = 64, N = 150,000 samples
    (50 trajectories of 3000 steps), against numpy's own vectorised LSTDQ(0) on the same data
    (stacked beforehand), both on one thread (OPENBLAS_NUM_THREADS=1 unless set).
@@ -93,19 +98,58 @@ def python_env_seconds(env: gym.Env, steps: int, seed: int) -> float:
     return time.perf_counter() - begin
 
 
-def vector_seconds(num_envs: int, threads: int, steps: int, seed: int) -> tuple[float, float]:
-    """Wall time, and the CPUs the process had on average (its CPU time over the wall time:
-    near 2 when two threads really ran at once, near 1 when the machine gave it one core)."""
+def machine_busy_seconds() -> float | None:
+    """CPU seconds the whole machine has spent busy since boot (Linux's /proc/stat), or None."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    idle = fields[3] + fields[4]  # idle and iowait
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+class CpuShare:
+    """The CPUs this process had over a timed section (its CPU time over the wall time: near
+    2 when two threads really ran at once, near 1 when the machine gave it one core), and the
+    CPUs every other process of the machine used meanwhile (None off Linux)."""
+
+    def __enter__(self) -> "CpuShare":
+        self.machine = machine_busy_seconds()
+        self.cpu = time.process_time()
+        self.begin = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.elapsed = time.perf_counter() - self.begin
+        own = time.process_time() - self.cpu
+        self.cpus = own / self.elapsed
+        machine = machine_busy_seconds()
+        self.other_cpus = None
+        if self.machine is not None and machine is not None:
+            self.other_cpus = max(0.0, (machine - self.machine - own) / self.elapsed)
+
+
+def vector_seconds(num_envs: int, threads: int, steps: int, seed: int) -> CpuShare:
+    """Wall time of `steps` vector steps through ``gymnasium.make_vec``, with the CPU shares."""
     env = gym.make_vec(ENV_ID, num_envs=num_envs, num_threads=threads)
     env.reset(seed=seed)
     batches = [np.full(num_envs, a, dtype=np.int64) for a in ACTIONS]
-    begin, cpu = time.perf_counter(), time.process_time()
-    for t in range(steps):
-        env.step(batches[t % len(batches)])
-    elapsed = time.perf_counter() - begin
-    cpus = (time.process_time() - cpu) / elapsed
+    with CpuShare() as share:
+        for t in range(steps):
+            env.step(batches[t % len(batches)])
     env.close()
-    return elapsed, cpus
+    return share
+
+
+def rust_vector_seconds(num_envs: int, threads: int, steps: int, seed: int) -> CpuShare:
+    """The same vector steps in a Rust loop; `steps_s` is the time of the steps alone (the
+    CPU shares include making the sub-environments and their first reset)."""
+    with CpuShare() as share:
+        share.steps_s = _native.rust_vector_seconds(
+            "first_straight", seed, num_envs, threads, 3000, steps, ACTIONS
+        )
+    return share
 
 
 def critic_data(q: int, trajectories: int, length: int, seed: int) -> list[dict]:
@@ -176,16 +220,22 @@ def main() -> None:
             "python_bare_env_s": python_env_seconds(bare, args.steps, args.seed),
             "python_gymnasium_make_env_s": python_env_seconds(wrapped, args.steps, args.seed),
         }
-        row["vector_1_thread_s"], _ = vector_seconds(args.num_envs, 1, args.vector_steps, args.seed)
-        row["vector_2_threads_s"], row["vector_2_threads_cpus"] = vector_seconds(
-            args.num_envs, 2, args.vector_steps, args.seed
-        )
+        for threads, name in ((1, "1_thread"), (2, "2_threads")):
+            share = vector_seconds(args.num_envs, threads, args.vector_steps, args.seed)
+            row[f"vector_{name}_s"] = share.elapsed
+            row[f"vector_{name}_cpus"] = share.cpus
+            row[f"vector_{name}_other_cpus"] = share.other_cpus
+            share = rust_vector_seconds(args.num_envs, threads, args.vector_steps, args.seed)
+            row[f"rust_vector_{name}_s"] = share.steps_s
+            row[f"rust_vector_{name}_cpus"] = share.cpus
+            row[f"rust_vector_{name}_other_cpus"] = share.other_cpus
         row["offnac_critic_s"], _ = offnac_critic_seconds(data, 0.99, 0.9, 1e-6)
         row["numpy_lstdq0_s"], _ = numpy_lstdq0_seconds(data_stacked, 0.99, 1e-6)
         record["rounds"].append(row)
-        print(f"round {r + 1}/{args.repeats}: " + ", ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
+        print(f"round {r + 1}/{args.repeats}: " + ", ".join(f"{k} {v}" if v is None else f"{k} {v:.4f}" for k, v in row.items()), flush=True)
 
-    best = {k: min(row[k] for row in record["rounds"]) for k in record["rounds"][0] if k.endswith("_s")}
+    best_round = {k: min(record["rounds"], key=lambda row: row[k]) for k in record["rounds"][0] if k.endswith("_s")}
+    best = {k: row[k] for k, row in best_round.items()}
     env_steps_vector = args.num_envs * args.vector_steps
     rates = {
         "rust_env_steps_per_s": args.steps / best["rust_env_s"],
@@ -193,9 +243,17 @@ def main() -> None:
         "python_gymnasium_make_env_steps_per_s": args.steps / best["python_gymnasium_make_env_s"],
         "vector_1_thread_env_steps_per_s": env_steps_vector / best["vector_1_thread_s"],
         "vector_2_threads_env_steps_per_s": env_steps_vector / best["vector_2_threads_s"],
+        "rust_vector_1_thread_env_steps_per_s": env_steps_vector / best["rust_vector_1_thread_s"],
+        "rust_vector_2_threads_env_steps_per_s": env_steps_vector / best["rust_vector_2_threads_s"],
         "offnac_critic_ms": 1e3 * best["offnac_critic_s"],
         "numpy_lstdq0_ms": 1e3 * best["numpy_lstdq0_s"],
-        "vector_2_threads_cpus_max": max(row["vector_2_threads_cpus"] for row in record["rounds"]),
+    }
+    # The CPU shares of the round each best vector figure comes from.
+    cpu_shares = {
+        f"{k[:-2]}_{what}": best_round[k][f"{k[:-2]}_{what}"]
+        for k in best_round
+        if "vector" in k
+        for what in ("cpus", "other_cpus")
     }
     ratios = {
         "binding_overhead_bare": rates["rust_env_steps_per_s"] / rates["python_bare_env_steps_per_s"],
@@ -203,16 +261,19 @@ def main() -> None:
         "vector_2_threads_over_single_bare": rates["vector_2_threads_env_steps_per_s"] / rates["python_bare_env_steps_per_s"],
         "vector_2_threads_over_single_gymnasium_make": rates["vector_2_threads_env_steps_per_s"] / rates["python_gymnasium_make_env_steps_per_s"],
         "vector_2_threads_over_1_thread": rates["vector_2_threads_env_steps_per_s"] / rates["vector_1_thread_env_steps_per_s"],
+        "rust_vector_2_threads_over_1_thread": rates["rust_vector_2_threads_env_steps_per_s"] / rates["rust_vector_1_thread_env_steps_per_s"],
+        "vector_1_thread_over_rust_vector_1_thread": rates["vector_1_thread_env_steps_per_s"] / rates["rust_vector_1_thread_env_steps_per_s"],
         "numpy_lstdq0_over_offnac_critic": rates["numpy_lstdq0_ms"] / rates["offnac_critic_ms"],
     }
     record["best"] = rates
+    record["best_cpu_shares"] = cpu_shares
     record["ratios"] = ratios
     record["settings"]["load_average_at_end"] = os.getloadavg()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(record, indent=2, default=str) + "\n")
-    for k, v in {**rates, **ratios}.items():
-        print(f"{k:45s} {v:12.2f}")
+    for k, v in {**rates, **cpu_shares, **ratios}.items():
+        print(f"{k:45s} {'-':>12s}" if v is None else f"{k:45s} {v:12.2f}")
     print(f"written to {out}")
 
 
