@@ -16,7 +16,7 @@ use pyo3::types::PyDict;
 use hier_policy::cpg::{IMPULSE, NO_IMPULSE};
 
 use crate::render::{self, Picture};
-use crate::shares;
+use crate::shares::Shares;
 
 /// Length of the observation vector: (cos Lambda, sin Lambda, d, cos nu, sin nu).
 pub const OBSERVATION_DIM: usize = 5;
@@ -320,40 +320,30 @@ type VectorStep<'py> = (
     Bound<'py, PyDict>,
 );
 
-/// The native core of the vector form: N tasks stepped together, on a thread pool when asked.
+/// The work of one sub-environment in a vector step, for [`Shares`].
+type SlotWork = Box<dyn Fn(&mut Slot, &Command) -> Result<(), TaskError> + Send + Sync>;
+
+/// The native core of the vector form: N tasks stepped together, on several threads when
+/// asked.
 #[pyclass(module = "offnac._native")]
 pub struct CrankVectorCore {
-    start: StartDistribution,
-    max_episode_steps: Option<u64>,
-    slots: Vec<Slot>,
-    pool: Option<rayon::ThreadPool>,
+    slots: Shares<Slot, Command, TaskError, SlotWork>,
 }
 
 impl CrankVectorCore {
-    /// Carries out one command per sub-environment, in contiguous shares: the first on the
-    /// calling thread, each other one always on the same pool thread (see `shares`).
+    /// Carries out one command per sub-environment, each share of them on its own thread.
     fn advance(&mut self, commands: &[Command]) -> Result<(), TaskError> {
-        let (start, limit) = (self.start, self.max_episode_steps);
-        let work = |slots: &mut [Slot], commands: &[Command]| {
-            slots
-                .iter_mut()
-                .zip(commands)
-                .try_for_each(|(slot, command)| slot.advance(command, start, limit))
-        };
-        match &self.pool {
-            None => work(&mut self.slots, commands),
-            Some(pool) => shares::for_each_share(pool, &mut self.slots, commands, work),
-        }
+        self.slots.step(commands)
     }
 
     fn outputs<'py>(&self, py: Python<'py>) -> PyResult<VectorStep<'py>> {
         let n = self.slots.len();
-        let r: Vec<&StepRecord> = self.slots.iter().map(|s| &s.record).collect();
+        let r: Vec<StepRecord> = self.slots.map(|s| s.record);
         let observations: Vec<f32> = r.iter().flat_map(|x| x.observation).collect();
         let observations = PyArray1::from_vec(py, observations).reshape([n, OBSERVATION_DIM])?;
         let rewards = PyArray1::from_vec(py, r.iter().map(|x| x.reward).collect());
         let terminated = PyArray1::from_vec(py, r.iter().map(|x| x.terminated).collect());
-        let truncated = PyArray1::from_vec(py, self.slots.iter().map(|s| s.truncated).collect());
+        let truncated = PyArray1::from_vec(py, self.slots.map(|s| s.truncated));
         let info = PyDict::new(py);
         let heads: Vec<f64> = r.iter().flat_map(|x| x.head).collect();
         let all = || PyArray1::from_vec(py, vec![true; n]);
@@ -397,24 +387,14 @@ impl CrankVectorCore {
                 "max_episode_steps must be at least 1 (or None)",
             ));
         }
-        // The calling thread steps the first share itself, so the pool has one thread less.
-        let pool = if num_threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(num_threads - 1)
-                    .thread_name(|i| format!("offnac-vector-{i}"))
-                    .build()
-                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
-            )
-        } else {
-            None
-        };
-        Ok(Self {
-            start: start_distribution(start)?,
-            max_episode_steps,
-            slots: (0..num_envs).map(|_| Slot::default()).collect(),
-            pool,
-        })
+        let start = start_distribution(start)?;
+        let work: SlotWork = Box::new(move |slot: &mut Slot, command: &Command| {
+            slot.advance(command, start, max_episode_steps)
+        });
+        let slots = (0..num_envs).map(|_| Slot::default()).collect();
+        let slots = Shares::new(slots, num_threads, work)
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot start a thread: {e}")))?;
+        Ok(Self { slots })
     }
 
     /// Steps every sub-environment, except those with `reset_mask[i]`, which begin a new
@@ -469,9 +449,7 @@ impl CrankVectorCore {
     /// Steps taken in each sub-environment's current episode.
     fn steps(&self) -> Vec<u64> {
         self.slots
-            .iter()
             .map(|s| s.episode.as_ref().map_or(0, |e| e.steps))
-            .collect()
     }
 
     /// A picture of sub-environment `index`, height x width x 3 bytes.
@@ -482,13 +460,16 @@ impl CrankVectorCore {
         width: u32,
         height: u32,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
-        let slot = self.slots.get(index).ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "index {index} is out of range for {} sub-environments",
-                self.slots.len()
-            ))
-        })?;
-        picture(py, slot.episode.as_ref(), width, height)
+        self.slots
+            .with(index, |slot| {
+                picture(py, slot.episode.as_ref(), width, height)
+            })
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "index {index} is out of range for {} sub-environments",
+                    self.slots.len()
+                ))
+            })?
     }
 }
 
@@ -567,16 +548,12 @@ pub fn rust_vector_seconds(
         let begin = std::time::Instant::now();
         for t in 0..steps {
             let action = actions[t as usize % actions.len()];
-            for (command, slot) in commands.iter_mut().zip(&core.slots) {
+            let ended = core.slots.map(|s| s.record.terminated || s.truncated);
+            for (command, ended) in commands.iter_mut().zip(ended) {
                 command.action = action;
-                command.reset = if slot.record.terminated || slot.truncated {
-                    seeds.next()
-                } else {
-                    None
-                };
+                command.reset = if ended { seeds.next() } else { None };
             }
             core.advance(&commands)?;
-            std::hint::black_box(&core.slots);
         }
         Ok(begin.elapsed().as_secs_f64())
     })
