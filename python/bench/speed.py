@@ -61,6 +61,13 @@ def git_revision() -> str:
         return "unknown"
 
 
+def read_text(path: str) -> str | None:
+    try:
+        return Path(path).read_text().strip()
+    except OSError:
+        return None
+
+
 def settings(args: argparse.Namespace) -> dict:
     blas = {}
     try:
@@ -78,6 +85,9 @@ def settings(args: argparse.Namespace) -> dict:
         "processor": platform.processor(),
         "cpu_count": os.cpu_count(),
         "load_average_at_start": os.getloadavg(),
+        # The scheduling priority (a run given priority over other jobs says so here).
+        "nice": os.nice(0),
+        "autogroup": read_text("/proc/self/autogroup"),
         "numpy_blas": blas,
         "environment": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OMP_NUM_THREADS")},
         "arguments": vars(args),

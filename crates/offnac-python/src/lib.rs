@@ -5,7 +5,7 @@
 //!
 //! - the crank course of `bench-tasks` as the core of a Gymnasium environment
 //!   ([`env::CrankCore`], one task) and of its native vector form ([`env::CrankVectorCore`],
-//!   N tasks stepped on a thread pool with the GIL released);
+//!   N tasks stepped in fixed shares on dedicated threads with the GIL released);
 //! - the CPG impulse policies of `hier-policy` (eq. 28-33), mapping observations to the
 //!   impulse probability of eq. 29 ([`policy::NativePolicy`]);
 //! - the critics of `lstdq` on numpy arrays: off-policy LSTDQ(lambda) (Algorithm 1),
