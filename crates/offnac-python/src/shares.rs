@@ -1,16 +1,15 @@
 //! The sub-environments of the vector form in fixed shares, each stepped by its own thread.
 //!
 //! A vector step is a fork and a join of a few hundred microseconds, repeated for ever with a
-//! few tens of microseconds of Python in between. Two things make such a step slow in one
-//! process where two processes stepping alone are not (measured; `docs/python.md` has the
-//! figures):
-//!
-//! - a thread that has gone to sleep must be woken by the kernel, which on the two-core
-//!   virtual machine measured took about 45 us, at the fork and again at the join, against
-//!   about 130 us of work per thread with 32 sub-environments. A rayon pool's idle thread
-//!   yields only about 30 times before it sleeps, which the Python between two steps outlasts;
-//! - a sub-environment stepped by whichever thread steals it moves its simulator's memory
-//!   between the cores' caches, and its allocations between the threads' malloc arenas.
+//! few tens of microseconds of Python in between. What made such a step slow in one process
+//! where two processes stepping alone are not (`docs/python.md` has the measurements): a
+//! thread that has gone to sleep must be woken by the kernel, which on the two-core virtual
+//! machine measured took about 45 us, at the fork and again at the join, against about 130 us
+//! of work per thread with 32 sub-environments; and a rayon pool's idle thread yields only
+//! about 30 times before it sleeps, which the Python between two steps outlasts. A reason
+//! besides, not measured on its own: a sub-environment stepped by whichever thread steals it
+//! moves its simulator's memory between the cores' caches, and its allocations between the
+//! threads' malloc arenas.
 //!
 //! So the items are cut once into contiguous shares: share 0 is stepped by the calling
 //! thread, which is awake already, and share k >= 1 is owned and stepped by worker thread k for
@@ -27,7 +26,7 @@ use std::thread::{self, JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
 /// How long a worker stays awake for the next step: an order of magnitude more than the
-/// Python side of a vector step (about 20-30 us), so that stepping in a loop never sleeps,
+/// Python side of a vector step (about 20-30 us), so that stepping in a loop does not sleep,
 /// and short enough that a worker of an idle vector environment soon takes no CPU at all.
 const WORKER_AWAKE_WAIT: Duration = Duration::from_micros(500);
 
