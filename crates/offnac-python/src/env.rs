@@ -12,11 +12,11 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 
 use hier_policy::cpg::{IMPULSE, NO_IMPULSE};
 
 use crate::render::{self, Picture};
+use crate::shares::Shares;
 
 /// Length of the observation vector: (cos Lambda, sin Lambda, d, cos nu, sin nu).
 pub const OBSERVATION_DIM: usize = 5;
@@ -320,43 +320,30 @@ type VectorStep<'py> = (
     Bound<'py, PyDict>,
 );
 
-/// The native core of the vector form: N tasks stepped together, on a thread pool when asked.
+/// The work of one sub-environment in a vector step, for [`Shares`].
+type SlotWork = Box<dyn Fn(&mut Slot, &Command) -> Result<(), TaskError> + Send + Sync>;
+
+/// The native core of the vector form: N tasks stepped together, on several threads when
+/// asked.
 #[pyclass(module = "offnac._native")]
 pub struct CrankVectorCore {
-    start: StartDistribution,
-    max_episode_steps: Option<u64>,
-    slots: Vec<Slot>,
-    pool: Option<rayon::ThreadPool>,
+    slots: Shares<Slot, Command, TaskError, SlotWork>,
 }
 
 impl CrankVectorCore {
-    /// Carries out one command per sub-environment, in contiguous shares on the pool.
+    /// Carries out one command per sub-environment, each share of them on its own thread.
     fn advance(&mut self, commands: &[Command]) -> Result<(), TaskError> {
-        let (start, limit) = (self.start, self.max_episode_steps);
-        let work = |(slot, command): (&mut Slot, &Command)| slot.advance(command, start, limit);
-        match &self.pool {
-            None => self.slots.iter_mut().zip(commands).try_for_each(work),
-            Some(pool) => {
-                let share = self.slots.len().div_ceil(pool.current_num_threads());
-                pool.install(|| {
-                    self.slots
-                        .par_iter_mut()
-                        .zip(commands.par_iter())
-                        .with_min_len(share.max(1))
-                        .try_for_each(work)
-                })
-            }
-        }
+        self.slots.step(commands)
     }
 
     fn outputs<'py>(&self, py: Python<'py>) -> PyResult<VectorStep<'py>> {
         let n = self.slots.len();
-        let r: Vec<&StepRecord> = self.slots.iter().map(|s| &s.record).collect();
+        let r: Vec<StepRecord> = self.slots.map(|s| s.record);
         let observations: Vec<f32> = r.iter().flat_map(|x| x.observation).collect();
         let observations = PyArray1::from_vec(py, observations).reshape([n, OBSERVATION_DIM])?;
         let rewards = PyArray1::from_vec(py, r.iter().map(|x| x.reward).collect());
         let terminated = PyArray1::from_vec(py, r.iter().map(|x| x.terminated).collect());
-        let truncated = PyArray1::from_vec(py, self.slots.iter().map(|s| s.truncated).collect());
+        let truncated = PyArray1::from_vec(py, self.slots.map(|s| s.truncated));
         let info = PyDict::new(py);
         let heads: Vec<f64> = r.iter().flat_map(|x| x.head).collect();
         let all = || PyArray1::from_vec(py, vec![true; n]);
@@ -400,23 +387,14 @@ impl CrankVectorCore {
                 "max_episode_steps must be at least 1 (or None)",
             ));
         }
-        let pool = if num_threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(num_threads)
-                    .thread_name(|i| format!("offnac-vector-{i}"))
-                    .build()
-                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
-            )
-        } else {
-            None
-        };
-        Ok(Self {
-            start: start_distribution(start)?,
-            max_episode_steps,
-            slots: (0..num_envs).map(|_| Slot::default()).collect(),
-            pool,
-        })
+        let start = start_distribution(start)?;
+        let work: SlotWork = Box::new(move |slot: &mut Slot, command: &Command| {
+            slot.advance(command, start, max_episode_steps)
+        });
+        let slots = (0..num_envs).map(|_| Slot::default()).collect();
+        let slots = Shares::new(slots, num_threads, work)
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot start a thread: {e}")))?;
+        Ok(Self { slots })
     }
 
     /// Steps every sub-environment, except those with `reset_mask[i]`, which begin a new
@@ -471,9 +449,7 @@ impl CrankVectorCore {
     /// Steps taken in each sub-environment's current episode.
     fn steps(&self) -> Vec<u64> {
         self.slots
-            .iter()
             .map(|s| s.episode.as_ref().map_or(0, |e| e.steps))
-            .collect()
     }
 
     /// A picture of sub-environment `index`, height x width x 3 bytes.
@@ -484,13 +460,16 @@ impl CrankVectorCore {
         width: u32,
         height: u32,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
-        let slot = self.slots.get(index).ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "index {index} is out of range for {} sub-environments",
-                self.slots.len()
-            ))
-        })?;
-        picture(py, slot.episode.as_ref(), width, height)
+        self.slots
+            .with(index, |slot| {
+                picture(py, slot.episode.as_ref(), width, height)
+            })
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "index {index} is out of range for {} sub-environments",
+                    self.slots.len()
+                ))
+            })?
     }
 }
 
@@ -525,6 +504,56 @@ pub fn rust_step_seconds(
                 seed += 1;
                 episode = Episode::begin(start, seed)?.0;
             }
+        }
+        Ok(begin.elapsed().as_secs_f64())
+    })
+    .map_err(task_error)
+}
+
+/// The vector form's baseline in `python/bench/speed.py`: `steps` vector steps of `num_envs`
+/// tasks on `num_threads` threads, the work of `CrankVectorCore.step` (the same shares on the
+/// same threads, the next-step autoreset) without Python or numpy. Every sub-environment takes
+/// the action `actions[t % len]` at step t; the episodes take the seeds seed, seed + 1, ... in
+/// the order they begin. Returns the wall time of the steps after the first reset in seconds;
+/// the GIL is released meanwhile.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub fn rust_vector_seconds(
+    py: Python<'_>,
+    start: &str,
+    seed: u64,
+    num_envs: usize,
+    num_threads: usize,
+    max_episode_steps: Option<u64>,
+    steps: u64,
+    actions: Vec<i64>,
+) -> PyResult<f64> {
+    let mut core = CrankVectorCore::new(num_envs, start, max_episode_steps, num_threads)?;
+    if actions.is_empty() {
+        return Err(PyValueError::new_err("actions must not be empty"));
+    }
+    let actions = actions
+        .into_iter()
+        .map(action_index)
+        .collect::<PyResult<Vec<usize>>>()?;
+    py.detach(|| {
+        let mut seeds = seed..;
+        let mut commands: Vec<Command> = (0..num_envs)
+            .map(|_| Command {
+                action: 0,
+                reset: seeds.next(),
+            })
+            .collect();
+        core.advance(&commands)?;
+        let begin = std::time::Instant::now();
+        for t in 0..steps {
+            let action = actions[t as usize % actions.len()];
+            let ended = core.slots.map(|s| s.record.terminated || s.truncated);
+            for (command, ended) in commands.iter_mut().zip(ended) {
+                command.action = action;
+                command.reset = if ended { seeds.next() } else { None };
+            }
+            core.advance(&commands)?;
         }
         Ok(begin.elapsed().as_secs_f64())
     })
