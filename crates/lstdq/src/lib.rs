@@ -43,6 +43,7 @@
 
 mod alloc;
 mod error;
+mod fixed;
 pub mod forward;
 mod params;
 mod sherman_morrison;

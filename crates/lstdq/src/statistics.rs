@@ -3,7 +3,8 @@
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 
-use crate::stream::{Screen, StreamSource};
+use crate::fixed::{FixedAdvantage, FixedQ};
+use crate::stream::{Screen, ShapedAdvantage, ShapedQ, StreamSource};
 use crate::trace::{check_trace_bound, next_trace_weight};
 use crate::{AdvantageTrajectory, LstdError, LstdParams, QTrajectory};
 
@@ -232,7 +233,7 @@ impl StatisticsBuilder {
             return Err(LstdError::ZeroDimension);
         }
         if let Some(shaped) = trajectory.shaped(self.q)
-            && self.stream(&shaped, true)
+            && self.stream_q(shaped)
         {
             return Ok(());
         }
@@ -248,7 +249,7 @@ impl StatisticsBuilder {
             return Err(LstdError::ZeroDimension);
         }
         if let Some(shaped) = trajectory.shaped(self.q)
-            && self.stream(&shaped, true)
+            && self.stream_advantage(shaped)
         {
             return Ok(());
         }
@@ -277,6 +278,69 @@ impl StatisticsBuilder {
         stats
     }
 
+    /// The screened pass over a Q-trajectory, compiled for its dimension when q <= 8
+    /// (`crate::fixed`).
+    fn stream_q(&mut self, shaped: ShapedQ<'_>) -> bool {
+        match shaped.0.dim {
+            1 => self.stream_fixed_q::<1>(shaped),
+            2 => self.stream_fixed_q::<2>(shaped),
+            3 => self.stream_fixed_q::<3>(shaped),
+            4 => self.stream_fixed_q::<4>(shaped),
+            5 => self.stream_fixed_q::<5>(shaped),
+            6 => self.stream_fixed_q::<6>(shaped),
+            7 => self.stream_fixed_q::<7>(shaped),
+            8 => self.stream_fixed_q::<8>(shaped),
+            _ => self.stream(&shaped, true),
+        }
+    }
+
+    fn stream_fixed_q<const Q: usize>(&mut self, shaped: ShapedQ<'_>) -> bool {
+        match FixedQ::<Q>::new(shaped) {
+            Ok(fixed) => self.stream(&fixed, true),
+            Err(general) => self.stream(&general, true),
+        }
+    }
+
+    /// The screened pass over an advantage trajectory, compiled for its dimensions when
+    /// p, m <= 8 (`crate::fixed`).
+    fn stream_advantage(&mut self, shaped: ShapedAdvantage<'_>) -> bool {
+        match shaped.0.state_dim {
+            1 => self.stream_advantage_p::<1>(shaped),
+            2 => self.stream_advantage_p::<2>(shaped),
+            3 => self.stream_advantage_p::<3>(shaped),
+            4 => self.stream_advantage_p::<4>(shaped),
+            5 => self.stream_advantage_p::<5>(shaped),
+            6 => self.stream_advantage_p::<6>(shaped),
+            7 => self.stream_advantage_p::<7>(shaped),
+            8 => self.stream_advantage_p::<8>(shaped),
+            _ => self.stream(&shaped, true),
+        }
+    }
+
+    fn stream_advantage_p<const P: usize>(&mut self, shaped: ShapedAdvantage<'_>) -> bool {
+        match shaped.0.advantage_dim {
+            1 => self.stream_fixed_advantage::<P, 1>(shaped),
+            2 => self.stream_fixed_advantage::<P, 2>(shaped),
+            3 => self.stream_fixed_advantage::<P, 3>(shaped),
+            4 => self.stream_fixed_advantage::<P, 4>(shaped),
+            5 => self.stream_fixed_advantage::<P, 5>(shaped),
+            6 => self.stream_fixed_advantage::<P, 6>(shaped),
+            7 => self.stream_fixed_advantage::<P, 7>(shaped),
+            8 => self.stream_fixed_advantage::<P, 8>(shaped),
+            _ => self.stream(&shaped, true),
+        }
+    }
+
+    fn stream_fixed_advantage<const P: usize, const M: usize>(
+        &mut self,
+        shaped: ShapedAdvantage<'_>,
+    ) -> bool {
+        match FixedAdvantage::<P, M>::new(shaped) {
+            Ok(fixed) => self.stream(&fixed, true),
+            Err(general) => self.stream(&general, true),
+        }
+    }
+
     /// Accumulates a trajectory that passed the exact checks but not the screen (values near
     /// overflow). The shape check agrees with the exact one, so `shaped` is always there.
     fn stream_checked<S: StreamSource>(&mut self, shaped: Option<S>) -> Result<(), LstdError> {
@@ -295,7 +359,9 @@ impl StatisticsBuilder {
     /// `screen` is set, screens the values. Returns whether the trajectory was kept; when it was
     /// not, the builder is as before the call.
     fn stream<S: StreamSource>(&mut self, source: &S, screen: bool) -> bool {
-        let q = self.q;
+        // A constant in the passes compiled for a fixed dimension.
+        let q = S::FIXED_DIM.unwrap_or(self.q);
+        debug_assert_eq!(q, self.q);
         let gamma = self.params.gamma();
         let gl = gamma * self.params.lambda();
         let restart = self.params.restart();
@@ -411,4 +477,143 @@ fn multiply_block(
     matmul(a_aug.as_mut(), Accum::Add, z, d.transpose(), 1.0, par);
     // The trace recursion resumes with scalar code (see `upper_state`).
     crate::upper_state::clear_upper_state();
+}
+
+#[cfg(test)]
+mod tests {
+    //! The passes compiled for fixed dimensions (`crate::fixed`) against the general pass: the
+    //! same statistics to the bit, over random trajectories of every dimension they cover.
+
+    use super::*;
+    use crate::EpisodeEnd;
+    use proptest::prelude::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Features and rewards in [-1, 1], rho in [0.2, 2] (one more than T, as a truncated
+    /// Q-trajectory needs), g_0 = 1 and random restarts.
+    struct Numbers {
+        state: Vec<f64>,
+        advantage: Vec<f64>,
+        rewards: Vec<f64>,
+        rho: Vec<f64>,
+        g: Vec<f64>,
+    }
+
+    fn numbers(seed: u64, p: usize, m: usize, t: usize) -> Numbers {
+        let mut r = ChaCha8Rng::seed_from_u64(seed);
+        let mut uniform = |n: usize, lo: f64, hi: f64| -> Vec<f64> {
+            (0..n).map(|_| r.random_range(lo..hi)).collect()
+        };
+        let state = uniform((t + 1) * p, -1.0, 1.0);
+        let advantage = uniform(t * m, -1.0, 1.0);
+        let rewards = uniform(t, -1.0, 1.0);
+        let rho = uniform(t + 1, 0.2, 2.0);
+        let mut g = uniform(t, 0.0, 1.0);
+        for (i, gi) in g.iter_mut().enumerate() {
+            if i == 0 {
+                *gi = 1.0;
+            } else if *gi < 0.8 {
+                *gi = 0.0;
+            }
+        }
+        Numbers {
+            state,
+            advantage,
+            rewards,
+            rho,
+            g,
+        }
+    }
+
+    fn end(terminal: bool) -> EpisodeEnd {
+        if terminal {
+            EpisodeEnd::Terminal
+        } else {
+            EpisodeEnd::Truncated
+        }
+    }
+
+    fn builders(q: usize, block: usize) -> (StatisticsBuilder, StatisticsBuilder) {
+        let params = LstdParams::new(0.95, 0.8, 1e-3).unwrap();
+        let make = || {
+            StatisticsBuilder::new(q, params)
+                .unwrap()
+                .with_block_columns(block)
+                .unwrap()
+        };
+        (make(), make())
+    }
+
+    fn assert_same_bits(fixed: &Statistics, general: &Statistics) {
+        let q = general.dim();
+        assert_eq!(fixed.dim(), q);
+        for i in 0..q {
+            for j in 0..q {
+                assert_eq!(
+                    fixed.a()[(i, j)].to_bits(),
+                    general.a()[(i, j)].to_bits(),
+                    "A[{i}, {j}]: {} against {}",
+                    fixed.a()[(i, j)],
+                    general.a()[(i, j)]
+                );
+            }
+            assert_eq!(fixed.b()[i].to_bits(), general.b()[i].to_bits(), "b[{i}]");
+        }
+        assert_eq!(fixed.samples(), general.samples());
+        assert_eq!(fixed.trajectories(), general.trajectories());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(96))]
+
+        /// Three trajectories of off-policy LSTD-Q(lambda), with blocks small enough to span
+        /// their boundaries: `add_advantage` (which takes the fixed-size pass for p, m <= 8)
+        /// gives the general pass's statistics to the bit.
+        #[test]
+        fn fixed_advantage_pass_equals_the_general_one_bit_for_bit(
+            p in 1usize..=8,
+            m in 1usize..=8,
+            seed in any::<u64>(),
+            lengths in proptest::collection::vec(1usize..60, 3),
+            terminal in proptest::collection::vec(any::<bool>(), 3),
+            block in 1usize..40,
+        ) {
+            let (mut fixed, mut general) = builders(p + m, block);
+            for (k, (&t, &terminal)) in lengths.iter().zip(&terminal).enumerate() {
+                let n = numbers(seed.wrapping_add(k as u64), p, m, t);
+                let trajectory = AdvantageTrajectory::new(
+                    p, &n.state, m, &n.advantage, &n.rewards, end(terminal),
+                )
+                .with_rho(&n.rho[..t])
+                .with_start_weights(&n.g);
+                fixed.add_advantage(&trajectory).unwrap();
+                let shaped = trajectory.shaped(p + m).unwrap();
+                prop_assert!(general.stream(&shaped, true));
+            }
+            assert_same_bits(&fixed.finish(), &general.finish());
+        }
+
+        /// The same for off-policy LSTDQ(lambda) with q <= 8 (rho_{t+1} scales the successor).
+        #[test]
+        fn fixed_q_pass_equals_the_general_one_bit_for_bit(
+            q in 1usize..=8,
+            seed in any::<u64>(),
+            lengths in proptest::collection::vec(1usize..60, 3),
+            terminal in proptest::collection::vec(any::<bool>(), 3),
+            block in 1usize..40,
+        ) {
+            let (mut fixed, mut general) = builders(q, block);
+            for (k, (&t, &terminal)) in lengths.iter().zip(&terminal).enumerate() {
+                let n = numbers(seed.wrapping_add(k as u64), q, 0, t);
+                let trajectory = QTrajectory::new(q, &n.state, &n.rewards, end(terminal))
+                    .with_rho(&n.rho)
+                    .with_start_weights(&n.g);
+                fixed.add(&trajectory).unwrap();
+                let shaped = trajectory.shaped(q).unwrap();
+                prop_assert!(general.stream(&shaped, true));
+            }
+            assert_same_bits(&fixed.finish(), &general.finish());
+        }
+    }
 }

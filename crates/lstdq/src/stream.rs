@@ -32,6 +32,9 @@ pub(crate) const SCREEN_LIMIT: f64 = 1e300;
 /// A trajectory whose lengths are consistent, read by the fused pass. The values are not yet
 /// checked: the pass screens them.
 pub(crate) trait StreamSource {
+    /// The dimension q when it is fixed at compile time (the views of [`crate::fixed`]), so
+    /// that the builder's pass is compiled for it.
+    const FIXED_DIM: Option<usize> = None;
     /// The rewards, rho and start weights g of the trajectory (both views hold them alike).
     fn weights(&self) -> Weights<'_>;
     /// Number of transitions T.
