@@ -101,7 +101,7 @@ pub const TUNE_SEED_STREAM: u64 = 8 << 32;
 const TABLE1: [Entry; 3] = [
     Entry {
         method: Method::OffNac,
-        label: "off-NAC (typical run)",
+        label: "off-NAC",
         paper: PaperResult {
             successes: Some(10),
             mean_first_pass: Some(20.6),
@@ -110,7 +110,7 @@ const TABLE1: [Entry; 3] = [
     },
     Entry {
         method: Method::OnNac,
-        label: "on-NAC, beta = 0.9 (best run)",
+        label: "on-NAC, beta = 0.9",
         paper: PaperResult {
             successes: Some(7),
             mean_first_pass: Some(145.7),
@@ -119,7 +119,7 @@ const TABLE1: [Entry; 3] = [
     },
     Entry {
         method: Method::OnNacUnbiased,
-        label: "on-NAC, beta = 0 (best run)",
+        label: "on-NAC, beta = 0",
         paper: PaperResult {
             successes: None,
             mean_first_pass: None,
