@@ -587,6 +587,20 @@ fn bounded(largest: Option<f64>) -> bool {
     largest.is_none_or(|m| m <= THETA_BOUND)
 }
 
+/// Each run's largest |Theta| ([`run_max_theta`]).
+fn runs_max_theta(policy: PolicyForm, runs: &[RunRecord]) -> Vec<Option<f64>> {
+    runs.iter().map(|r| run_max_theta(policy, r)).collect()
+}
+
+/// How many runs ran away, and the largest |Theta| over all of them (`None`: no leaves), from
+/// each run's largest.
+fn theta_extremes(largest: &[Option<f64>]) -> (usize, Option<f64>) {
+    (
+        largest.iter().filter(|&&m| !bounded(m)).count(),
+        largest.iter().flatten().copied().reduce(f64::max),
+    )
+}
+
 /// A candidate's score over its runs of `method`.
 pub fn score(candidate: Candidate, method: Method, runs: &[RunRecord], episodes: usize) -> Score {
     let policy = candidate.settings(method).policy;
@@ -594,7 +608,8 @@ pub fn score(candidate: Candidate, method: Method, runs: &[RunRecord], episodes:
         .iter()
         .map(|r| r.outcome.first_pass.unwrap_or(episodes) as f64)
         .collect();
-    let largest: Vec<Option<f64>> = runs.iter().map(|r| run_max_theta(policy, r)).collect();
+    let largest = runs_max_theta(policy, runs);
+    let (runaway, max_theta) = theta_extremes(&largest);
     Score {
         candidate,
         runs: runs.len(),
@@ -603,8 +618,8 @@ pub fn score(candidate: Candidate, method: Method, runs: &[RunRecord], episodes:
             .zip(&largest)
             .filter(|(r, m)| r.outcome.success && bounded(**m))
             .count(),
-        runaway: largest.iter().filter(|m| !bounded(**m)).count(),
-        max_theta: largest.iter().flatten().copied().reduce(f64::max),
+        runaway,
+        max_theta,
         mean_first_pass: mean(&first),
         kept: false,
     }
@@ -662,6 +677,7 @@ fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result
         .iter()
         .filter_map(|r| r.outcome.first_pass.map(|f| f as f64))
         .collect();
+    let (runaway, max_theta) = theta_extremes(&runs_max_theta(policy, runs));
     let bootstrap = Bootstrap::new(2000, 0.95)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mean_first_pass, iqm_first_pass) = if first.is_empty() {
@@ -679,14 +695,8 @@ fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result
         runs_with_a_pass: first.len(),
         mean_first_pass,
         iqm_first_pass,
-        runaway: runs
-            .iter()
-            .filter(|r| !bounded(run_max_theta(policy, r)))
-            .count(),
-        max_theta: runs
-            .iter()
-            .filter_map(|r| run_max_theta(policy, r))
-            .reduce(f64::max),
+        runaway,
+        max_theta,
     }))
 }
 

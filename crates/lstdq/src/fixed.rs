@@ -16,7 +16,7 @@
 //! [`AdvantageTrajectory`]: crate::AdvantageTrajectory
 
 use crate::stream::{ShapedAdvantage, ShapedQ, StreamSource, Weights};
-use crate::trajectory::EpisodeEnd;
+use crate::trajectory::{EpisodeEnd, rho_at};
 
 /// A [`ShapedQ`] whose dimension is `Q`.
 pub(crate) struct FixedQ<'a, const Q: usize>(ShapedQ<'a>);
@@ -107,7 +107,7 @@ impl<const Q: usize> StreamSource for FixedQ<'_, Q> {
             return self.0.write_step(t, gamma, decay, c, previous, z, d);
         }
         let (rows, _) = trajectory.features.as_chunks::<Q>();
-        let scale = gamma * trajectory.rho.map_or(1.0, |r| r[t + 1]);
+        let scale = gamma * rho_at(trajectory.rho, t + 1);
         trace_and_difference(
             head_mut::<Q>(z),
             head_mut::<Q>(d),

@@ -23,7 +23,7 @@
 //! checks, which name the trajectory, step and value (or, for values close to overflow that the
 //! exact bound still accepts, accumulates the trajectory after all).
 
-use crate::trajectory::{AdvantageTrajectory, EpisodeEnd, QTrajectory};
+use crate::trajectory::{AdvantageTrajectory, EpisodeEnd, QTrajectory, rho_at, start_weight_at};
 
 /// The screened bound above which the exact checks decide (about 1e8 below the largest finite
 /// number, far more than any rounding of the recursion).
@@ -194,18 +194,6 @@ impl<'a> AdvantageTrajectory<'a> {
             && self.rho.is_none_or(|r| r.len() == t_len)
             && self.start_weights.is_none_or(|g| g.len() == t_len);
         ok.then_some(ShapedAdvantage(*self))
-    }
-}
-
-fn rho_at(rho: Option<&[f64]>, t: usize) -> f64 {
-    rho.map_or(1.0, |r| r[t])
-}
-
-fn start_weight_at(g: Option<&[f64]>, t: usize) -> f64 {
-    match g {
-        Some(g) => g[t],
-        None if t == 0 => 1.0,
-        None => 0.0,
     }
 }
 

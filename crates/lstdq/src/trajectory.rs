@@ -332,12 +332,12 @@ fn norm(x: &[f64]) -> f64 {
 }
 
 /// rho_t, 1 when no ratios were given (on-policy).
-fn rho_at(rho: Option<&[f64]>, t: usize) -> f64 {
+pub(crate) fn rho_at(rho: Option<&[f64]>, t: usize) -> f64 {
     rho.map_or(1.0, |r| r[t])
 }
 
 /// g_t, with g_0 = 1 and g_t = 0 after when no start weights were given.
-fn start_weight_at(g: Option<&[f64]>, t: usize) -> f64 {
+pub(crate) fn start_weight_at(g: Option<&[f64]>, t: usize) -> f64 {
     match g {
         Some(g) => g[t],
         None if t == 0 => 1.0,
