@@ -88,10 +88,11 @@ struct RunArgs {
     /// Replace every method's regulariser delta (use a separate --out).
     #[arg(long)]
     delta: Option<f64>,
-    /// The protocol every method starts from: first-reproduction (Euclidean-normalised steps
-    /// of length 8, absolute delta = 1000) or faithful (Fisher-normalised steps, delta per
-    /// sample, Table 4 made fair); the overrides below apply on top of it.
-    #[arg(long, default_value = "first-reproduction", value_parser = parse_profile)]
+    /// The protocol every method starts from: tuned (the faithful protocol with each method's
+    /// tuned step rule, alpha, eps and delta), faithful (Fisher-normalised steps of alpha =
+    /// 0.3, delta per sample, Table 4 made fair) or first-reproduction (Euclidean-normalised
+    /// steps of length 8, absolute delta = 1000); the overrides below apply on top of it.
+    #[arg(long, default_value = "tuned", value_parser = parse_profile)]
     profile: Profile,
     /// Replace every method's step rule, keeping its alpha (an ablation; separate --out).
     #[arg(long, value_enum)]

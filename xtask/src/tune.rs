@@ -647,7 +647,13 @@ pub fn recorded_choice(out: &Path, method: Method) -> Result<Option<Candidate>> 
         .join("tune")
         .join(method.experiment().name())
         .join("tune.json");
-    let bytes = match std::fs::read(&file) {
+    choice_in_record(&file, method)
+}
+
+/// The choice of `method` recorded in the tuning record `file`, if the file exists and the
+/// tuning has made one.
+pub fn choice_in_record(file: &Path, method: Method) -> Result<Option<Candidate>> {
+    let bytes = match std::fs::read(file) {
         Ok(bytes) => bytes,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(anyhow::Error::new(e).context(format!("reading {}", file.display()))),
@@ -785,6 +791,7 @@ fn leak(name: String) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bench_tasks::experiments::TunedConstants;
     use nac::StepSize;
 
     fn s(alpha: f64, successes: usize, mean_first_pass: f64) -> Score {
@@ -978,6 +985,30 @@ mod tests {
             assert_eq!(settings.method, method);
         }
         assert_ne!(c.name(Method::OffNac), c.name(Method::OnNac));
+    }
+
+    #[test]
+    fn the_tuned_profile_holds_the_choices_of_the_committed_tuning_records() {
+        let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/figures/results/tuning");
+        for method in Method::ALL {
+            let tuned = TunedConstants::of(method);
+            let file = docs.join(tuned.record).join("tune.json");
+            let choice = choice_in_record(&file, method)
+                .unwrap()
+                .unwrap_or_else(|| panic!("{}: no choice of {}", file.display(), method.name()));
+            assert_eq!(
+                choice.step.step_size(choice.alpha, choice.damping),
+                tuned.step_size,
+                "{}",
+                method.name()
+            );
+            assert_eq!(choice.delta, tuned.delta, "{}", method.name());
+            // The profile runs exactly that candidate.
+            assert_eq!(
+                choice.settings(method),
+                MethodSettings::with_profile(method, Profile::Tuned)
+            );
+        }
     }
 
     #[test]

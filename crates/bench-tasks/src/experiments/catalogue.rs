@@ -58,6 +58,10 @@ pub struct PaperResult {
 /// The number of runs per method in the paper's tables.
 pub const PAPER_RUNS: usize = 10;
 
+/// Runs per method of a full reproduction: twice the paper's [`PAPER_RUNS`], so that a success
+/// rate's Wilson 95 % interval is about 0.3 wide rather than 0.45.
+pub const HEADLINE_RUNS: usize = 20;
+
 /// Which run a learning-curve figure shows (figure 5: a typical off-NAC run and the best
 /// on-NAC run).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -231,15 +235,15 @@ impl Experiment {
         }
     }
 
-    /// The paper's numbers of runs and episodes (Table 4: 100 episodes).
+    /// [`HEADLINE_RUNS`] runs of the paper's numbers of episodes (Table 4: 100 episodes).
     pub fn full_scale(self) -> Scale {
         match self {
             Experiment::Table1 | Experiment::Table2 => Scale {
-                runs: PAPER_RUNS,
+                runs: HEADLINE_RUNS,
                 episodes: 500,
             },
             Experiment::Table4 => Scale {
-                runs: PAPER_RUNS,
+                runs: HEADLINE_RUNS,
                 episodes: 100,
             },
         }

@@ -17,13 +17,13 @@ mod runner;
 mod settings;
 
 pub use catalogue::{
-    Entry, Experiment, FigureRun, Method, PAPER_RUNS, PaperResult, SWEEP_SEED_STREAM, Scale,
-    TUNE_SEED_STREAM, run_seed,
+    Entry, Experiment, FigureRun, HEADLINE_RUNS, Method, PAPER_RUNS, PaperResult,
+    SWEEP_SEED_STREAM, Scale, TUNE_SEED_STREAM, run_seed,
 };
 pub use diagnostics::{layer_of_block, max_abs_leaf_coefficient};
 pub use runner::{ExperimentError, RunOutcome, run};
 pub use settings::{
     DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_DELTA, DEFAULT_GAMMA, FAITHFUL_ALPHA, FAITHFUL_DAMPING,
     FAITHFUL_DELTA, InitialTheta, LearnerSettings, MethodSettings, PolicyForm, Profile,
-    initial_theta,
+    TunedConstants, initial_theta,
 };

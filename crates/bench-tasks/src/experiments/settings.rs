@@ -32,17 +32,26 @@ pub enum Profile {
     /// straight. alpha = [`FAITHFUL_ALPHA`] is the centre of `cargo xtask tune`'s grid, not
     /// a tuned value.
     Faithful,
+    /// The default of `cargo xtask reproduce`: [`Profile::Faithful`] with each method's own
+    /// step rule, alpha, eps and delta as `cargo xtask tune` chose them on training seeds
+    /// ([`TunedConstants::of`]), every method of a comparison tuned with the same budget.
+    Tuned,
 }
 
 impl Profile {
     /// Every profile.
-    pub const ALL: [Profile; 2] = [Profile::FirstReproduction, Profile::Faithful];
+    pub const ALL: [Profile; 3] = [
+        Profile::FirstReproduction,
+        Profile::Faithful,
+        Profile::Tuned,
+    ];
 
     /// The short name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
             Profile::FirstReproduction => "first-reproduction",
             Profile::Faithful => "faithful",
+            Profile::Tuned => "tuned",
         }
     }
 
@@ -63,6 +72,52 @@ pub const FAITHFUL_DAMPING: f64 = 1e-4;
 /// Fisher matrix, whose eigenvalues on the crank task lie between about 1e-2 and 1, so
 /// 1e-2 damps only the least-informed directions.
 pub const FAITHFUL_DELTA: f64 = 1e-2;
+
+/// One method's constants under [`Profile::Tuned`]: the choice of a `cargo xtask tune` run
+/// (successive halving on training seeds, the same grid and budget for every method of the
+/// experiment), whose record `docs/figures/results/tuning/RECORD/tune.json` is committed.
+///
+/// The step rule is chosen per experiment, the same for every method of a comparison, by the
+/// training scores of the paper's own method (off-NAC, the hierarchical policy):
+/// - Tables 1 and 2: the Fisher-normalised step. Under the plain step of line 31 off-NAC's
+///   training runs passed the course after about 100 episodes at best, under the Fisher step
+///   within about 10.
+/// - Table 4: the plain step. Under the Fisher step 16 of the 18 hierarchical candidates ran
+///   away in training (|Theta| above 1e3); under the plain step the best four succeeded in
+///   every training run with |Theta| below 460.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TunedConstants {
+    /// The step rule with its alpha (and eps).
+    pub step_size: StepSize,
+    /// delta per sample of A.
+    pub delta: f64,
+    /// The tuning record the constants come from (a directory name).
+    pub record: &'static str,
+}
+
+impl TunedConstants {
+    /// The tuned constants of `method`.
+    pub fn of(method: Method) -> TunedConstants {
+        let fisher = |alpha, damping, delta, record| TunedConstants {
+            step_size: StepSize::FisherNormalised { alpha, damping },
+            delta,
+            record,
+        };
+        let plain = |alpha, delta, record| TunedConstants {
+            step_size: StepSize::Plain { alpha },
+            delta,
+            record,
+        };
+        match method {
+            Method::OffNac => fisher(1.0, 1e-4, 0.1, "table1-fisher"),
+            Method::OnNac => fisher(0.3, 1e-4, 0.1, "table1-fisher"),
+            Method::OnNacUnbiased => fisher(1.0, 1e-4, 0.01, "table1-fisher"),
+            Method::OffNac0 | Method::OffNac2 => fisher(1.0, 1e-4, 0.1, "table2-fisher"),
+            Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain"),
+            Method::Flat32 => plain(1000.0, 0.01, "table4-plain"),
+        }
+    }
+}
 
 /// The policy parameterisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -271,6 +326,13 @@ impl MethodSettings {
         let mut settings = Self::paper(method);
         match profile {
             Profile::FirstReproduction => {}
+            Profile::Tuned => {
+                settings = Self::with_profile(method, Profile::Faithful);
+                let tuned = TunedConstants::of(method);
+                let constants = settings.constants_mut();
+                constants.step_size = tuned.step_size;
+                constants.delta = tuned.delta;
+            }
             Profile::Faithful => {
                 let constants = settings.constants_mut();
                 constants.step_size = StepSize::FisherNormalised {
@@ -394,6 +456,33 @@ mod tests {
         }
         for profile in Profile::ALL {
             assert_eq!(Profile::from_name(profile.name()), Some(profile));
+        }
+    }
+
+    #[test]
+    fn the_tuned_profile_is_the_faithful_one_with_each_methods_own_constants() {
+        for method in Method::ALL {
+            let tuned = MethodSettings::with_profile(method, Profile::Tuned);
+            let faithful = MethodSettings::with_profile(method, Profile::Faithful);
+            let choice = TunedConstants::of(method);
+            assert_eq!(tuned.constants().step_size, choice.step_size);
+            assert_eq!(tuned.constants().delta, choice.delta);
+            assert_eq!(tuned.constants().delta_scale, DeltaScale::PerSample);
+            // Everything else is the faithful profile's.
+            let mut back = tuned.clone();
+            *back.constants_mut() = faithful.constants().clone();
+            assert_eq!(back, faithful);
+            assert!(choice.record.starts_with(method.experiment().name()));
+        }
+        // One step rule per experiment, shared by the methods it compares.
+        for experiment in [Experiment::Table1, Experiment::Table2, Experiment::Table4] {
+            let rules: Vec<_> = Method::ALL
+                .into_iter()
+                .filter(|m| m.experiment() == experiment)
+                .map(|m| std::mem::discriminant(&TunedConstants::of(m).step_size))
+                .collect();
+            assert!(rules.len() >= 2);
+            assert!(rules.iter().all(|r| *r == rules[0]), "{experiment:?}");
         }
     }
 
