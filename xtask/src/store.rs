@@ -55,6 +55,17 @@ pub fn average_reward(e: &EpisodeRecord) -> f64 {
     }
 }
 
+/// The mean of [`average_reward`] over the last tenth of `episodes` (at least one), `None`
+/// without episodes: how close to 0 a run's reward per step ends.
+pub fn final_average_reward(episodes: &[EpisodeRecord]) -> Option<f64> {
+    if episodes.is_empty() {
+        return None;
+    }
+    let tail = (episodes.len() / 10).max(1);
+    let last = &episodes[episodes.len() - tail..];
+    Some(last.iter().map(average_reward).sum::<f64>() / last.len() as f64)
+}
+
 /// Episodes since the last episode with a wall contact, per episode (figure 5c).
 pub fn episodes_since_contact(episodes: &[EpisodeRecord]) -> Vec<usize> {
     let mut since = 0usize;

@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::experiments::ExperimentPlan;
 use bench_tasks::experiments::{PAPER_RUNS, PaperResult};
 
-use crate::store::{self, RunRecord, average_reward, load_runs, write_atomic};
+use crate::store::{self, RunRecord, final_average_reward, load_runs, write_atomic};
 
 /// What one method achieved over its finished runs.
 #[derive(Debug, Clone, Serialize)]
@@ -51,13 +51,7 @@ pub fn summarise(
         .then(|| (*firsts.iter().min().unwrap(), *firsts.iter().max().unwrap()));
     let finals: Vec<f64> = runs
         .iter()
-        .filter(|r| !r.outcome.episodes.is_empty())
-        .map(|r| {
-            let episodes = &r.outcome.episodes;
-            let tail = (episodes.len() / 10).max(1);
-            let last = &episodes[episodes.len() - tail..];
-            last.iter().map(average_reward).sum::<f64>() / last.len() as f64
-        })
+        .filter_map(|r| final_average_reward(&r.outcome.episodes))
         .collect();
     MethodSummary {
         method: method.to_string(),

@@ -33,7 +33,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::experiments::{ExperimentPlan, MethodPlan, StepRule};
-use crate::store::{RunRecord, Shard, load_runs, write_atomic};
+use crate::store::{RunRecord, Shard, final_average_reward, load_runs, write_atomic};
 use crate::summary::git_revision;
 
 /// The Fisher lengths alpha of the grid. A first quick tuning of Table 1 (30 episodes, one
@@ -265,6 +265,10 @@ pub struct Score {
     pub max_theta: Option<f64>,
     /// Mean first-pass episode, a run without a pass counted as the episode budget.
     pub mean_first_pass: f64,
+    /// Mean over the runs of the average reward per step of the last tenth of the episodes
+    /// (the reward is -1 at a crash, so a run that crashes later scores closer to 0): the
+    /// tie-break between candidates that never pass.
+    pub final_reward: f64,
     /// Whether it goes on to the next round (or, in the last round, is the choice).
     pub kept: bool,
 }
@@ -621,17 +625,31 @@ pub fn score(candidate: Candidate, method: Method, runs: &[RunRecord], episodes:
         runaway,
         max_theta,
         mean_first_pass: mean(&first),
+        final_reward: {
+            let finals: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| final_average_reward(&r.outcome.episodes))
+                .collect();
+            // Without episodes, the worst reward per step there is (a crash at every step).
+            if finals.is_empty() {
+                -1.0
+            } else {
+                mean(&finals)
+            }
+        },
         kept: false,
     }
 }
 
-/// Best first: more successes, then an earlier mean first pass; the sort is stable, so ties
-/// keep the grid's order.
+/// Best first: more successes, then an earlier mean first pass, then (between candidates
+/// that never pass) the higher final reward; the sort is stable, so ties keep the grid's
+/// order.
 pub fn rank(scores: &mut [Score]) {
     scores.sort_by(|a, b| {
         b.successes
             .cmp(&a.successes)
             .then(a.mean_first_pass.total_cmp(&b.mean_first_pass))
+            .then(b.final_reward.total_cmp(&a.final_reward))
     });
 }
 
@@ -726,13 +744,13 @@ fn markdown(record: &TuneRecord) -> String {
     );
     for m in &record.methods {
         s += &format!(
-            "\n## {}\n\n| round | alpha | eps | delta | runs | successes | runaway | max \\|Theta\\| | mean first pass | kept |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+            "\n## {}\n\n| round | alpha | eps | delta | runs | successes | runaway | max \\|Theta\\| | mean first pass | final reward per step | kept |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
             m.method.name()
         );
         for round in &m.rounds {
             for sc in &round.scores {
                 s += &format!(
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} |\n",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.2e} | {} |\n",
                     round.round,
                     sc.candidate.alpha,
                     sc.candidate.damping_label(),
@@ -742,6 +760,7 @@ fn markdown(record: &TuneRecord) -> String {
                     sc.runaway,
                     sc.max_theta.map_or("-".to_string(), |m| format!("{m:.3e}")),
                     sc.mean_first_pass,
+                    sc.final_reward,
                     if sc.kept { "yes" } else { "" }
                 );
             }
@@ -795,6 +814,10 @@ mod tests {
     use nac::StepSize;
 
     fn s(alpha: f64, successes: usize, mean_first_pass: f64) -> Score {
+        s_r(alpha, successes, mean_first_pass, -0.01)
+    }
+
+    fn s_r(alpha: f64, successes: usize, mean_first_pass: f64, final_reward: f64) -> Score {
         Score {
             candidate: Candidate {
                 step: StepRule::Fisher,
@@ -807,6 +830,7 @@ mod tests {
             runaway: 0,
             max_theta: None,
             mean_first_pass,
+            final_reward,
             kept: false,
         }
     }
@@ -959,6 +983,46 @@ mod tests {
         rank(&mut scores);
         let order: Vec<f64> = scores.iter().map(|s| s.candidate.alpha).collect();
         assert_eq!(order, vec![2.0, 3.0, 4.0, 1.0]);
+        // Candidates that never pass (first pass at the budget of 100) tie on the first two
+        // keys; the one whose runs crash later (reward per step closer to 0) goes first,
+        // and equal rewards keep the grid's order.
+        let mut never = vec![
+            s_r(1.0, 0, 100.0, -0.004),
+            s_r(2.0, 0, 100.0, -0.001),
+            s_r(3.0, 0, 100.0, -0.004),
+            s_r(4.0, 1, 100.0, -0.02),
+        ];
+        rank(&mut never);
+        let order: Vec<f64> = never.iter().map(|s| s.candidate.alpha).collect();
+        assert_eq!(order, vec![4.0, 2.0, 1.0, 3.0]);
+    }
+
+    #[test]
+    fn the_final_reward_is_the_mean_reward_per_step_of_the_last_tenth() {
+        // 20 episodes: the last two (a tenth) end in a crash after 100 and 300 steps.
+        let mut r = run(Method::OffNac, false, None, &vec![vec![0.0; 4]; 20]);
+        for (i, e) in r.outcome.episodes.iter_mut().enumerate() {
+            e.steps = if i == 18 { 100 } else { 300 };
+            e.total_reward = -1.0;
+        }
+        let sc = score(
+            Candidate {
+                step: StepRule::Plain,
+                alpha: 1.0,
+                delta: 0.1,
+                damping: 0.0,
+            },
+            Method::OffNac,
+            &[r],
+            20,
+        );
+        let expected = (-1.0 / 100.0 + -1.0 / 300.0) / 2.0;
+        assert!(
+            (sc.final_reward - expected).abs() < 1e-15,
+            "{}",
+            sc.final_reward
+        );
+        assert_eq!(sc.mean_first_pass, 20.0);
     }
 
     #[test]
