@@ -61,7 +61,13 @@ pub enum StepRule {
     /// theta += alpha eta / sqrt(eta' (F + eps I) eta).
     #[default]
     Fisher,
+    /// theta += alpha eta, shortened to Fisher length cap where it is longer.
+    Capped,
 }
+
+/// The Fisher length cap of the capped step where a command line switches to that rule
+/// without giving one (`--step capped` without `--cap`).
+pub const DEFAULT_STEP_CAP: f64 = 1.0;
 
 /// How delta enters the critic, by name on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -84,8 +90,10 @@ pub struct Overrides {
     pub delta: Option<f64>,
     /// The step rule (keeping alpha, and eps where the rule has one).
     pub step: Option<StepRule>,
-    /// eps of the Fisher-normalised step (only where that is the step rule).
+    /// eps of the Fisher-normalised or capped step (only where that is the step rule).
     pub damping: Option<f64>,
+    /// The Fisher length cap of the capped step (only where that is the step rule).
+    pub cap: Option<f64>,
     /// How delta scales with the samples in A.
     pub delta_scale: Option<DeltaRule>,
     /// off-NAC's critic with rho = 1 for every stored step (on-NAC has no importance
@@ -94,13 +102,25 @@ pub struct Overrides {
 }
 
 impl StepRule {
-    /// The rule with step length (or factor) `alpha` and, for the Fisher step, damping `eps`.
-    pub fn step_size(self, alpha: f64, damping: f64) -> StepSize {
+    /// The rule with step length (or factor) `alpha`, for the Fisher rules damping `eps`, and
+    /// for the capped step the Fisher length `cap` (the values a rule has no use for are
+    /// ignored).
+    pub fn step_size(self, alpha: f64, damping: f64, cap: f64) -> StepSize {
         match self {
             StepRule::Plain => StepSize::Plain { alpha },
             StepRule::Normalised => StepSize::Normalised { alpha },
             StepRule::Fisher => StepSize::FisherNormalised { alpha, damping },
+            StepRule::Capped => StepSize::Capped {
+                alpha,
+                cap,
+                damping,
+            },
         }
+    }
+
+    /// Whether the rule has a damping eps.
+    pub fn has_damping(self) -> bool {
+        matches!(self, StepRule::Fisher | StepRule::Capped)
     }
 
     /// The name on the command line.
@@ -109,6 +129,7 @@ impl StepRule {
             StepRule::Plain => "plain",
             StepRule::Normalised => "normalised",
             StepRule::Fisher => "fisher",
+            StepRule::Capped => "capped",
         }
     }
 }
@@ -124,6 +145,7 @@ impl Overrides {
         };
         positive(self.alpha, "alpha")?;
         positive(self.delta, "delta")?;
+        positive(self.cap, "cap")?;
         if let Some(g) = self.gamma
             && !(g > 0.0 && g <= 1.0)
         {
@@ -143,16 +165,27 @@ impl Overrides {
             let step = &mut settings.constants_mut().step_size;
             let alpha = step.alpha();
             let damping = match *step {
-                StepSize::FisherNormalised { damping, .. } => damping,
+                StepSize::FisherNormalised { damping, .. } | StepSize::Capped { damping, .. } => {
+                    damping
+                }
                 _ => FAITHFUL_DAMPING,
             };
-            *step = rule.step_size(alpha, damping);
+            let cap = match *step {
+                StepSize::Capped { cap, .. } => cap,
+                _ => DEFAULT_STEP_CAP,
+            };
+            *step = rule.step_size(alpha, damping, cap);
         }
         if let Some(eps) = self.damping
-            && let StepSize::FisherNormalised { damping, .. } =
+            && let StepSize::FisherNormalised { damping, .. } | StepSize::Capped { damping, .. } =
                 &mut settings.constants_mut().step_size
         {
             *damping = eps;
+        }
+        if let Some(c) = self.cap
+            && let StepSize::Capped { cap, .. } = &mut settings.constants_mut().step_size
+        {
+            *cap = c;
         }
         if let Some(a) = self.alpha {
             settings = settings.with_alpha(a);
@@ -455,6 +488,43 @@ mod tests {
         );
         let none = Overrides::default();
         assert_eq!(none.apply(faithful(Method::OnNac)), faithful(Method::OnNac));
+        // To the capped step: the profile's alpha and damping, the given cap (or the default
+        // one); a cap given without the capped rule changes nothing.
+        let capped = |cap| Overrides {
+            step: Some(StepRule::Capped),
+            cap,
+            ..Overrides::default()
+        };
+        assert_eq!(
+            capped(Some(0.3))
+                .apply(faithful(Method::Flat32))
+                .constants()
+                .step_size,
+            StepSize::Capped {
+                alpha: FAITHFUL_ALPHA,
+                cap: 0.3,
+                damping: FAITHFUL_DAMPING
+            }
+        );
+        assert_eq!(
+            capped(None)
+                .apply(faithful(Method::Flat32))
+                .constants()
+                .step_size,
+            StepSize::Capped {
+                alpha: FAITHFUL_ALPHA,
+                cap: DEFAULT_STEP_CAP,
+                damping: FAITHFUL_DAMPING
+            }
+        );
+        let cap_only = Overrides {
+            cap: Some(0.3),
+            ..Overrides::default()
+        };
+        assert_eq!(
+            cap_only.apply(faithful(Method::OffNac)),
+            faithful(Method::OffNac)
+        );
     }
 
     #[test]
@@ -502,6 +572,10 @@ mod tests {
             },
             Overrides {
                 damping: Some(-1e-3),
+                ..ok
+            },
+            Overrides {
+                cap: Some(0.0),
                 ..ok
             },
         ] {

@@ -97,9 +97,13 @@ struct RunArgs {
     /// Replace every method's step rule, keeping its alpha (an ablation; separate --out).
     #[arg(long, value_enum)]
     step: Option<experiments::StepRule>,
-    /// Replace the damping eps of the Fisher-normalised step (separate --out).
+    /// Replace the damping eps of the Fisher-normalised or capped step (separate --out).
     #[arg(long)]
     damping: Option<f64>,
+    /// Replace the Fisher length cap of the capped step (default where `--step capped`
+    /// switches to it: 1; separate --out).
+    #[arg(long)]
+    cap: Option<f64>,
     /// Replace how delta scales with the samples in A (an ablation; separate --out).
     #[arg(long, value_enum)]
     delta_scale: Option<experiments::DeltaRule>,
@@ -204,6 +208,7 @@ fn scale_of(args: &RunArgs) -> Result<Scale> {
             delta: args.delta,
             step: args.step,
             damping: args.damping,
+            cap: args.cap,
             delta_scale: args.delta_scale,
             unit_weights: args.unit_weights,
         },

@@ -48,6 +48,9 @@ pub const GRID_DELTAS: [f64; 3] = [1e-3, 1e-2, 1e-1];
 /// first tunings of Table 4 with eps = 1e-4 drove the tree's max |Theta| to 1e3-7e4 within 20
 /// episodes, with eps = 1e-2 and alpha <= 0.3 it stayed at 12-233.
 pub const GRID_DAMPINGS: [f64; 3] = [1e-4, 1e-2, 1e-1];
+/// The Fisher length caps of the capped step (`--step capped`): a trust region from a tenth
+/// of the faithful profile's Fisher step to three times it.
+pub const GRID_CAPS: [f64; 3] = [0.1, 0.3, 1.0];
 /// The largest |Theta| a run may reach (over all its episodes) and still count as successful.
 pub const THETA_BOUND: f64 = 1e3;
 
@@ -92,13 +95,18 @@ pub struct TuneArgs {
     /// The grid's alphas (comma-separated; default: `GRID_ALPHAS`).
     #[arg(long, value_delimiter = ',', num_args = 1..)]
     alphas: Vec<f64>,
-    /// The step rule of every candidate: the Fisher-normalised step (default), or the plain
-    /// or Euclidean-normalised one, which have no damping (then --dampings must not be given).
+    /// The step rule of every candidate: the Fisher-normalised step (default), the plain step
+    /// capped in Fisher length, or the plain or Euclidean-normalised one, which have no
+    /// damping (then --dampings must not be given).
     #[arg(long, value_enum, default_value = "fisher")]
     step: StepRule,
     /// The grid's dampings eps (comma-separated; default: `GRID_DAMPINGS`).
     #[arg(long, visible_alias = "damping", value_delimiter = ',', num_args = 1..)]
     dampings: Vec<f64>,
+    /// The grid's Fisher length caps of the capped step (comma-separated; default:
+    /// `GRID_CAPS`; only with --step capped).
+    #[arg(long, visible_alias = "cap", value_delimiter = ',', num_args = 1..)]
+    caps: Vec<f64>,
     /// The grid's deltas per sample (comma-separated; default: `GRID_DELTAS`).
     #[arg(long, value_delimiter = ',', num_args = 1..)]
     deltas: Vec<f64>,
@@ -113,6 +121,8 @@ pub struct Axes {
     pub alphas: Vec<f64>,
     /// eps, the damping of the step.
     pub dampings: Vec<f64>,
+    /// The Fisher length caps of the capped step ([0] for the other rules).
+    pub caps: Vec<f64>,
     /// delta per sample.
     pub deltas: Vec<f64>,
 }
@@ -124,6 +134,7 @@ impl Axes {
             step: StepRule::Fisher,
             alphas: GRID_ALPHAS.to_vec(),
             dampings: GRID_DAMPINGS.to_vec(),
+            caps: vec![0.0],
             deltas: GRID_DELTAS.to_vec(),
         }
     }
@@ -152,14 +163,24 @@ impl Axes {
             }
             Ok(values)
         };
-        let dampings = if args.step == StepRule::Fisher {
+        let dampings = if args.step.has_damping() {
             pick(&args.dampings, declared.dampings, "dampings", true)?
         } else if args.dampings.is_empty() {
             // One placeholder value: the rule has no damping.
             vec![0.0]
         } else {
             bail!(
-                "--dampings applies to the Fisher-normalised step only, not to --step {}",
+                "--dampings applies to the Fisher-normalised and capped steps only, not to --step {}",
+                args.step.name()
+            );
+        };
+        let caps = if args.step == StepRule::Capped {
+            pick(&args.caps, GRID_CAPS.to_vec(), "caps", false)?
+        } else if args.caps.is_empty() {
+            vec![0.0]
+        } else {
+            bail!(
+                "--caps applies to the capped step only, not to --step {}",
                 args.step.name()
             );
         };
@@ -167,6 +188,7 @@ impl Axes {
             step: args.step,
             alphas: pick(&args.alphas, declared.alphas, "alphas", false)?,
             dampings,
+            caps,
             deltas: pick(&args.deltas, declared.deltas, "deltas", false)?,
         })
     }
@@ -187,24 +209,32 @@ pub struct Candidate {
     pub alpha: f64,
     /// delta per sample.
     pub delta: f64,
-    /// eps, the damping of the Fisher-normalised step (0 and unused for the other rules).
+    /// eps, the damping of the Fisher-normalised or capped step (0 and unused for the other
+    /// rules).
     pub damping: f64,
+    /// The Fisher length cap of the capped step (0 and unused for the other rules, and in
+    /// records that predate the rule).
+    #[serde(default)]
+    pub cap: f64,
 }
 
 impl Candidate {
     /// The grid of `axes`, in its declared order (the last tie-breaker): alpha outermost,
-    /// then eps, then delta.
+    /// then the cap, then eps, then delta.
     pub fn grid(axes: &Axes) -> Vec<Candidate> {
         let mut grid = Vec::new();
         for &alpha in &axes.alphas {
-            for &damping in &axes.dampings {
-                for &delta in &axes.deltas {
-                    grid.push(Candidate {
-                        step: axes.step,
-                        alpha,
-                        delta,
-                        damping,
-                    });
+            for &cap in &axes.caps {
+                for &damping in &axes.dampings {
+                    for &delta in &axes.deltas {
+                        grid.push(Candidate {
+                            step: axes.step,
+                            alpha,
+                            delta,
+                            damping,
+                            cap,
+                        });
+                    }
                 }
             }
         }
@@ -222,6 +252,14 @@ impl Candidate {
                 self.delta,
                 self.damping
             ),
+            StepRule::Capped => format!(
+                "{}_capped_alpha{}_cap{}_delta{}_eps{}",
+                method.name(),
+                self.alpha,
+                self.cap,
+                self.delta,
+                self.damping
+            ),
             rule => format!(
                 "{}_{}_alpha{}_delta{}",
                 method.name(),
@@ -232,11 +270,20 @@ impl Candidate {
         }
     }
 
+    /// alpha as the tables show it (with the cap of the capped step).
+    fn alpha_label(&self) -> String {
+        match self.step {
+            StepRule::Capped => format!("{} (cap {})", self.alpha, self.cap),
+            _ => self.alpha.to_string(),
+        }
+    }
+
     /// eps as the tables show it ("-" for a rule without damping).
     fn damping_label(&self) -> String {
-        match self.step {
-            StepRule::Fisher => self.damping.to_string(),
-            _ => "-".to_string(),
+        if self.step.has_damping() {
+            self.damping.to_string()
+        } else {
+            "-".to_string()
         }
     }
 
@@ -244,7 +291,8 @@ impl Candidate {
     pub fn settings(&self, method: Method) -> MethodSettings {
         let mut settings =
             MethodSettings::with_profile(method, Profile::Faithful).with_delta(self.delta);
-        settings.constants_mut().step_size = self.step.step_size(self.alpha, self.damping);
+        settings.constants_mut().step_size =
+            self.step.step_size(self.alpha, self.damping, self.cap);
         settings
     }
 }
@@ -752,7 +800,7 @@ fn markdown(record: &TuneRecord) -> String {
                 s += &format!(
                     "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.2e} | {} |\n",
                     round.round,
-                    sc.candidate.alpha,
+                    sc.candidate.alpha_label(),
                     sc.candidate.damping_label(),
                     sc.candidate.delta,
                     sc.runs,
@@ -774,7 +822,7 @@ fn markdown(record: &TuneRecord) -> String {
                 };
                 s += &format!(
                     "\nChosen: alpha = {}, eps = {}, delta = {}. Held out: {}/{} successful (Wilson 95 % [{:.2}, {:.2}]), {} with a pass; first pass mean {}, IQM {} (bootstrap 95 %); {} runaway runs, max |Theta| {}.\n",
-                    c.alpha,
+                    c.alpha_label(),
                     c.damping_label(),
                     c.delta,
                     h.successes,
@@ -791,7 +839,7 @@ fn markdown(record: &TuneRecord) -> String {
             (Some(c), None) => {
                 s += &format!(
                     "\nChosen: alpha = {}, eps = {}, delta = {}.\n",
-                    c.alpha,
+                    c.alpha_label(),
                     c.damping_label(),
                     c.delta
                 );
@@ -824,6 +872,7 @@ mod tests {
                 alpha,
                 delta: 0.0,
                 damping: 0.0,
+                cap: 0.0,
             },
             runs: 4,
             successes,
@@ -890,6 +939,7 @@ mod tests {
             alpha: 0.3,
             delta: 1e-2,
             damping: 1e-2,
+            cap: 0.0,
         };
         let small = vec![1.0; 32];
         let mut large = vec![1.0; 32];
@@ -961,6 +1011,41 @@ mod tests {
             "hierarchical_plain_alpha30_delta0.01"
         );
         assert!(parse(&["--step", "plain", "--dampings", "0.1"]).is_err());
+        // The capped step has a damping and a cap; the cap is refused for any other rule.
+        let capped = parse(&[
+            "--step",
+            "capped",
+            "--alphas",
+            "1000",
+            "--caps",
+            "0.1,0.3",
+            "--dampings",
+            "1e-4",
+            "--deltas",
+            "0.01",
+        ])
+        .unwrap();
+        let grid = Candidate::grid(&capped);
+        assert_eq!(grid.len(), 2);
+        assert_eq!(
+            grid[1].settings(Method::Flat32).constants().step_size,
+            StepSize::Capped {
+                alpha: 1000.0,
+                cap: 0.3,
+                damping: 1e-4
+            }
+        );
+        assert_eq!(
+            grid[1].name(Method::Flat32),
+            "flat32_capped_alpha1000_cap0.3_delta0.01_eps0.0001"
+        );
+        assert_eq!(
+            parse(&["--step", "capped"]).unwrap().caps,
+            GRID_CAPS.to_vec()
+        );
+        assert!(parse(&["--caps", "0.3"]).is_err());
+        assert!(parse(&["--step", "plain", "--caps", "0.3"]).is_err());
+        assert!(parse(&["--step", "capped", "--caps", "0"]).is_err());
         for bad in [
             &["--alphas", "0"][..],
             &["--deltas=-1e-2"],
@@ -1011,6 +1096,7 @@ mod tests {
                 alpha: 1.0,
                 delta: 0.1,
                 damping: 0.0,
+                cap: 0.0,
             },
             Method::OffNac,
             &[r],
@@ -1061,7 +1147,9 @@ mod tests {
                 .unwrap()
                 .unwrap_or_else(|| panic!("{}: no choice of {}", file.display(), method.name()));
             assert_eq!(
-                choice.step.step_size(choice.alpha, choice.damping),
+                choice
+                    .step
+                    .step_size(choice.alpha, choice.damping, choice.cap),
                 tuned.step_size,
                 "{}",
                 method.name()
@@ -1099,7 +1187,8 @@ mod tests {
                 step: StepRule::Fisher,
                 alpha: 1.0,
                 delta: 0.1,
-                damping: 1e-4
+                damping: 1e-4,
+                cap: 0.0,
             }
         );
         assert_eq!(

@@ -45,6 +45,20 @@ pub enum StepSize {
         /// along directions the stored samples do not inform.
         damping: f64,
     },
+    /// theta <- theta + alpha eta as printed, shortened to Fisher length `cap` where it is
+    /// longer: the factor is min(alpha, cap / sqrt(eta' (F + eps I) eta)), with F as for
+    /// [`StepSize::FisherNormalised`]. A large eta (an early, unsaturated policy) gives the
+    /// Fisher-normalised step of length `cap`, a trust region; a small one (a saturated
+    /// policy, whose eta vanishes) the plain step, which shrinks with it. A non-finite
+    /// Fisher length gives no step.
+    Capped {
+        /// alpha > 0, the factor of the plain step.
+        alpha: f64,
+        /// cap > 0, the longest step in the Fisher metric.
+        cap: f64,
+        /// eps >= 0, the damping added to F.
+        damping: f64,
+    },
 }
 
 impl StepSize {
@@ -53,7 +67,8 @@ impl StepSize {
         match *self {
             StepSize::Plain { alpha }
             | StepSize::Normalised { alpha }
-            | StepSize::FisherNormalised { alpha, .. } => alpha,
+            | StepSize::FisherNormalised { alpha, .. }
+            | StepSize::Capped { alpha, .. } => alpha,
         }
     }
 
@@ -65,13 +80,20 @@ impl StepSize {
             StepSize::FisherNormalised { damping, .. } => {
                 StepSize::FisherNormalised { alpha, damping }
             }
+            StepSize::Capped { cap, damping, .. } => StepSize::Capped {
+                alpha,
+                cap,
+                damping,
+            },
         }
     }
 
     /// The factor f with theta <- theta + f eta for the estimate `gradient` (its eta and, for
-    /// the Fisher-normalised rule, its eta' F eta).
+    /// the Fisher rules, its eta' F eta).
     pub fn factor(&self, gradient: &NaturalGradient) -> f64 {
         let squared_norm = || gradient.eta.iter().map(|x| x * x).sum::<f64>();
+        let fisher_length =
+            |damping: f64| (gradient.fisher_quadratic + damping * squared_norm()).sqrt();
         match *self {
             StepSize::Plain { alpha } => alpha,
             StepSize::Normalised { alpha } => {
@@ -79,11 +101,25 @@ impl StepSize {
                 if norm > 0.0 { alpha / norm } else { 0.0 }
             }
             StepSize::FisherNormalised { alpha, damping } => {
-                let length = (gradient.fisher_quadratic + damping * squared_norm()).sqrt();
+                let length = fisher_length(damping);
                 if length > 0.0 && length.is_finite() {
                     alpha / length
                 } else {
                     0.0
+                }
+            }
+            StepSize::Capped {
+                alpha,
+                cap,
+                damping,
+            } => {
+                let length = fisher_length(damping);
+                if !length.is_finite() {
+                    0.0
+                } else if alpha * length > cap {
+                    cap / length
+                } else {
+                    alpha
                 }
             }
         }
@@ -94,10 +130,15 @@ impl StepSize {
         if !(alpha.is_finite() && alpha > 0.0) {
             return Err(ConfigError::InvalidStepSize { alpha });
         }
-        if let StepSize::FisherNormalised { damping, .. } = *self
+        if let StepSize::FisherNormalised { damping, .. } | StepSize::Capped { damping, .. } = *self
             && !(damping.is_finite() && damping >= 0.0)
         {
             return Err(ConfigError::InvalidFisherDamping { damping });
+        }
+        if let StepSize::Capped { cap, .. } = *self
+            && !(cap.is_finite() && cap > 0.0)
+        {
+            return Err(ConfigError::InvalidStepCap { cap });
         }
         Ok(())
     }

@@ -39,6 +39,12 @@ pub enum ConfigError {
         /// eps.
         damping: f64,
     },
+    /// The Fisher length cap of the capped step is not positive and finite.
+    #[error("the step's Fisher length cap = {cap} must be positive and finite")]
+    InvalidStepCap {
+        /// The cap.
+        cap: f64,
+    },
     /// An exploration level sigma (or sigma_0) is negative or not finite.
     #[error("the exploration s.d. sigma = {sigma} must be finite and >= 0")]
     InvalidSigma {

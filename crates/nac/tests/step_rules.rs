@@ -363,6 +363,69 @@ fn delta_per_sample_is_delta_times_the_stored_steps() {
 }
 
 #[test]
+fn the_capped_step_is_plain_below_the_cap_and_fisher_normalised_above() {
+    let policy = LinearSoftmax::new(3, 3).unwrap();
+    let mut learner = stored(
+        policy,
+        &THETA0,
+        &THETA1,
+        config(0.4, 1e-3, ImportanceWeights::Recomputed),
+    );
+    let gradient = learner.natural_gradient(0..6).unwrap();
+    let fisher = direct_fisher(&learner, 0..6, false);
+    let damping = 0.05;
+    let norm_sq: f64 = gradient.eta.iter().map(|x| x * x).sum();
+    // The Fisher length of eta itself, from the directly computed F.
+    let length = (quadratic(&fisher, &gradient.eta) + damping * norm_sq).sqrt();
+    assert!(length > 0.0 && length.is_finite());
+    let cap = 0.2;
+    // alpha whose plain step is half the cap: the plain factor alpha.
+    let small = 0.5 * cap / length;
+    let below = StepSize::Capped {
+        alpha: small,
+        cap,
+        damping,
+    };
+    assert_eq!(below.factor(&gradient), small);
+    // alpha whose plain step is ten times the cap: the Fisher-normalised factor of length cap.
+    let large = 10.0 * cap / length;
+    let above = StepSize::Capped {
+        alpha: large,
+        cap,
+        damping,
+    };
+    let normalised = StepSize::FisherNormalised {
+        alpha: cap,
+        damping,
+    };
+    assert!(rel(above.factor(&gradient), cap / length) < 1e-12);
+    assert_eq!(above.factor(&gradient), normalised.factor(&gradient));
+    // The step taken is never longer than the cap in the damped Fisher metric.
+    for alpha in [small, 2.0 * small, large] {
+        let rule = StepSize::Capped {
+            alpha,
+            cap,
+            damping,
+        };
+        let f = rule.factor(&gradient);
+        assert!(f <= alpha);
+        assert!(f * length <= cap * (1.0 + 1e-12));
+    }
+    // A zero eta: no step (the factor multiplies a zero vector), and no NaN.
+    let zero = NaturalGradient {
+        eta: vec![0.0; 6],
+        fisher_quadratic: 0.0,
+        ..gradient.clone()
+    };
+    assert_eq!(above.factor(&zero), large);
+    let nan = NaturalGradient {
+        fisher_quadratic: f64::NAN,
+        ..gradient.clone()
+    };
+    assert_eq!(above.factor(&nan), 0.0);
+}
+
+#[test]
 fn the_fisher_rule_refuses_a_bad_alpha_or_damping() {
     let with = |step_size| {
         OffNacConfig {
@@ -399,6 +462,28 @@ fn the_fisher_rule_refuses_a_bad_alpha_or_damping() {
             Err(nac::ConfigError::InvalidStepSize { .. })
         ));
     }
+    let capped = |alpha, cap, damping| {
+        with(StepSize::Capped {
+            alpha,
+            cap,
+            damping,
+        })
+    };
+    assert!(capped(100.0, 0.3, 1e-4).is_ok());
+    for cap in [0.0, -0.3, f64::NAN, f64::INFINITY] {
+        assert!(matches!(
+            capped(100.0, cap, 1e-4),
+            Err(nac::ConfigError::InvalidStepCap { .. })
+        ));
+    }
+    assert!(matches!(
+        capped(100.0, 0.3, -1.0),
+        Err(nac::ConfigError::InvalidFisherDamping { .. })
+    ));
+    assert!(matches!(
+        capped(f64::INFINITY, 0.3, 1e-4),
+        Err(nac::ConfigError::InvalidStepSize { .. })
+    ));
 }
 
 #[test]
