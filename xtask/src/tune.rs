@@ -774,11 +774,16 @@ fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result
 
 fn markdown(record: &TuneRecord) -> String {
     let mut s = format!(
-        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} ({} step) x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per training run: {} learning episodes per method; held-out runs of {} episodes. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
+        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} ({} step){} x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per training run: {} learning episodes per method; held-out runs of {} episodes. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
         record.experiment.name(),
         record.profile.name(),
         record.axes.alphas,
         record.axes.step.name(),
+        if record.axes.step == StepRule::Capped {
+            format!(" x Fisher length cap in {:?}", record.axes.caps)
+        } else {
+            String::new()
+        },
         record.axes.dampings,
         record.axes.deltas,
         record.first_round_runs,
