@@ -81,7 +81,9 @@ pub const FAITHFUL_DELTA: f64 = 1e-2;
 /// training scores of the paper's own method (off-NAC, the hierarchical policy):
 /// - Tables 1 and 2: the Fisher-normalised step. On Table 1 off-NAC's chosen candidate passed
 ///   the course first after 47.8 episodes on average over its last four training runs under
-///   the plain step of line 31, after 5.5 under the Fisher step.
+///   the plain step of line 31, after 5.5 under the Fisher step; on Table 2 off-NAC_0 and
+///   off-NAC_2 after 65.5 and 9.8 under the plain step, after 6.0 and 6.5 under the Fisher
+///   step.
 /// - Table 4: the plain step. Under the Fisher step 16 of the 18 hierarchical candidates ran
 ///   away in training (|Theta| above 1e3); under the plain step the best four succeeded in
 ///   every training run with |Theta| below 460.
