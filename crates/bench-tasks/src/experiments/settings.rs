@@ -115,8 +115,10 @@ impl TunedConstants {
             Method::OnNac => fisher(0.3, 1e-4, 0.1, "table1-fisher"),
             Method::OnNacUnbiased => fisher(1.0, 1e-4, 0.01, "table1-fisher"),
             Method::OffNac0 | Method::OffNac2 => fisher(1.0, 1e-4, 0.1, "table2-fisher"),
-            Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain"),
-            Method::Flat32 => plain(1000.0, 0.01, "table4-plain"),
+            // The grid widened to alpha = 1e5 (the tree's choice is the same as on the first
+            // grid, 10 to 1e4, whose top it was; the flat policy's moves from 1000 to 1e5).
+            Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain-wide"),
+            Method::Flat32 => plain(100_000.0, 0.01, "table4-plain-wide"),
         }
     }
 }
