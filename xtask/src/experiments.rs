@@ -164,12 +164,7 @@ impl Overrides {
         if let Some(rule) = self.step {
             let step = &mut settings.constants_mut().step_size;
             let alpha = step.alpha();
-            let damping = match *step {
-                StepSize::FisherNormalised { damping, .. } | StepSize::Capped { damping, .. } => {
-                    damping
-                }
-                _ => FAITHFUL_DAMPING,
-            };
+            let damping = step.damping().unwrap_or(FAITHFUL_DAMPING);
             let cap = match *step {
                 StepSize::Capped { cap, .. } => cap,
                 _ => DEFAULT_STEP_CAP,

@@ -163,27 +163,41 @@ impl Axes {
             }
             Ok(values)
         };
-        let dampings = if args.step.has_damping() {
-            pick(&args.dampings, declared.dampings, "dampings", true)?
-        } else if args.dampings.is_empty() {
-            // One placeholder value: the rule has no damping.
-            vec![0.0]
-        } else {
-            bail!(
-                "--dampings applies to the Fisher-normalised and capped steps only, not to --step {}",
-                args.step.name()
-            );
+        // An axis only some rules have: its values where the rule has it, otherwise one
+        // placeholder 0, and refused when given for a rule without it.
+        let axis_of_some_rules = |applies: bool,
+                                  given: &[f64],
+                                  default: Vec<f64>,
+                                  what: &str,
+                                  zero_ok: bool,
+                                  rules: &str| {
+            if applies {
+                pick(given, default, what, zero_ok)
+            } else if given.is_empty() {
+                Ok(vec![0.0])
+            } else {
+                bail!(
+                    "--{what} applies to {rules} only, not to --step {}",
+                    args.step.name()
+                )
+            }
         };
-        let caps = if args.step == StepRule::Capped {
-            pick(&args.caps, GRID_CAPS.to_vec(), "caps", false)?
-        } else if args.caps.is_empty() {
-            vec![0.0]
-        } else {
-            bail!(
-                "--caps applies to the capped step only, not to --step {}",
-                args.step.name()
-            );
-        };
+        let dampings = axis_of_some_rules(
+            args.step.has_damping(),
+            &args.dampings,
+            declared.dampings,
+            "dampings",
+            true,
+            "the Fisher-normalised and capped steps",
+        )?;
+        let caps = axis_of_some_rules(
+            args.step == StepRule::Capped,
+            &args.caps,
+            GRID_CAPS.to_vec(),
+            "caps",
+            false,
+            "the capped step",
+        )?;
         Ok(Axes {
             step: args.step,
             alphas: pick(&args.alphas, declared.alphas, "alphas", false)?,

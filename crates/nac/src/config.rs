@@ -72,6 +72,17 @@ impl StepSize {
         }
     }
 
+    /// eps of the Fisher rules (the Fisher-normalised and the capped step), `None` for the
+    /// others.
+    pub fn damping(&self) -> Option<f64> {
+        match *self {
+            StepSize::FisherNormalised { damping, .. } | StepSize::Capped { damping, .. } => {
+                Some(damping)
+            }
+            StepSize::Plain { .. } | StepSize::Normalised { .. } => None,
+        }
+    }
+
     /// The same rule with another alpha.
     pub fn with_alpha(&self, alpha: f64) -> Self {
         match *self {
@@ -130,7 +141,7 @@ impl StepSize {
         if !(alpha.is_finite() && alpha > 0.0) {
             return Err(ConfigError::InvalidStepSize { alpha });
         }
-        if let StepSize::FisherNormalised { damping, .. } | StepSize::Capped { damping, .. } = *self
+        if let Some(damping) = self.damping()
             && !(damping.is_finite() && damping >= 0.0)
         {
             return Err(ConfigError::InvalidFisherDamping { damping });

@@ -327,16 +327,17 @@ impl MethodSettings {
     /// The settings of `method` under `profile` ([`MethodSettings::paper`] is
     /// [`Profile::FirstReproduction`]).
     pub fn with_profile(method: Method, profile: Profile) -> Self {
+        if profile == Profile::Tuned {
+            let mut settings = Self::with_profile(method, Profile::Faithful);
+            let tuned = TunedConstants::of(method);
+            let constants = settings.constants_mut();
+            constants.step_size = tuned.step_size;
+            constants.delta = tuned.delta;
+            return settings;
+        }
         let mut settings = Self::paper(method);
         match profile {
-            Profile::FirstReproduction => {}
-            Profile::Tuned => {
-                settings = Self::with_profile(method, Profile::Faithful);
-                let tuned = TunedConstants::of(method);
-                let constants = settings.constants_mut();
-                constants.step_size = tuned.step_size;
-                constants.delta = tuned.delta;
-            }
+            Profile::FirstReproduction | Profile::Tuned => {}
             Profile::Faithful => {
                 let constants = settings.constants_mut();
                 constants.step_size = StepSize::FisherNormalised {
