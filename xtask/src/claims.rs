@@ -41,6 +41,12 @@ pub struct ClaimsArgs {
     /// has no data.
     #[arg(long)]
     tuned: bool,
+    /// Instead of the paper's claims, compare each method's runs under DIR with the same
+    /// method's runs under this directory of another `reproduce` (the same experiments under
+    /// other settings, for example `--solver-iterations`): P(a run under DIR is better than
+    /// one under AGAINST), written to DIR/agreement.json and DIR/agreement.md.
+    #[arg(long, value_name = "AGAINST")]
+    against: Option<PathBuf>,
 }
 
 /// Where the claims read their runs.
@@ -56,6 +62,20 @@ pub enum Source {
 pub fn run(args: &ClaimsArgs) -> Result<()> {
     if !args.dir.is_dir() {
         bail!("{} is not a directory of results", args.dir.display());
+    }
+    if let Some(reference) = &args.against {
+        if !reference.is_dir() {
+            bail!("{} is not a directory of results", reference.display());
+        }
+        let table = agreement(reference, &args.dir, args.seed)?;
+        let text = agreement_markdown(&table, reference, &args.dir);
+        write_atomic(
+            &args.dir.join("agreement.json"),
+            &serde_json::to_vec_pretty(&table)?,
+        )?;
+        write_atomic(&args.dir.join("agreement.md"), text.as_bytes())?;
+        println!("{text}");
+        return Ok(());
     }
     let source = if args.tuned {
         Source::Tuned
@@ -311,16 +331,146 @@ fn method_result(
     })
 }
 
+/// One method's runs under two settings: the reference directory's against the compared
+/// one's.
+#[derive(Debug, Clone, Serialize)]
+pub struct Agreement {
+    /// The experiment.
+    pub experiment: Experiment,
+    /// The method's results under the reference settings.
+    pub reference: MethodResult,
+    /// The method's results under the compared settings.
+    pub compared: MethodResult,
+    /// P(a compared run is better than a reference run) with its bootstrap 95 % interval.
+    pub probability_of_improvement: Option<Interval>,
+    /// What the interval says, in words: "compared better", "reference better" or "no
+    /// difference found".
+    pub verdict: &'static str,
+}
+
+/// The verdict of an agreement row in words.
+fn difference(verdict: Verdict) -> &'static str {
+    match verdict {
+        Verdict::Reproduced => "compared better",
+        Verdict::Reversed => "reference better",
+        Verdict::NotReproduced => "no difference found",
+        Verdict::NoData => "no data",
+    }
+}
+
+/// Every method with runs in both directories, the compared runs against the reference ones,
+/// on the claims' per-run order. Seeded: the same files give the same intervals.
+pub fn agreement(reference: &Path, compared: &Path, seed: u64) -> Result<Vec<Agreement>> {
+    let mut out = Vec::new();
+    for (i, method) in Method::ALL.into_iter().enumerate() {
+        let experiment = method.experiment();
+        let load = |dir: &Path| -> Result<(Vec<RunResult>, usize)> {
+            let runs = load_runs(dir, experiment.name(), method.name())?;
+            let episodes = runs
+                .iter()
+                .map(|r| r.outcome.episodes.len())
+                .max()
+                .unwrap_or(0);
+            let results = runs
+                .iter()
+                .map(|r| RunResult {
+                    success: r.outcome.success,
+                    first_pass: r.outcome.first_pass,
+                })
+                .collect();
+            Ok((results, episodes))
+        };
+        let (refs, er) = load(reference)?;
+        let (comps, ec) = load(compared)?;
+        if refs.is_empty() || comps.is_empty() {
+            continue;
+        }
+        if er != ec {
+            bail!(
+                "{} of {}: {er} learning episodes under {} but {ec} under {}; compare runs of the same length",
+                method.name(),
+                experiment.name(),
+                reference.display(),
+                compared.display()
+            );
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(i as u64));
+        out.push(agree(experiment, method, &refs, &comps, er, &mut rng)?);
+    }
+    Ok(out)
+}
+
+/// One agreement row from the runs of one method under the reference and the compared
+/// settings, `episodes` learning episodes each.
+pub fn agree(
+    experiment: Experiment,
+    method: Method,
+    reference: &[RunResult],
+    compared: &[RunResult],
+    episodes: usize,
+    rng: &mut ChaCha8Rng,
+) -> Result<Agreement> {
+    let c = compare(
+        "compared against reference",
+        experiment,
+        (method, compared),
+        (method, reference),
+        episodes,
+        rng,
+    )?;
+    Ok(Agreement {
+        experiment,
+        reference: c.worse,
+        compared: c.better,
+        probability_of_improvement: c.probability_of_improvement,
+        verdict: difference(c.verdict),
+    })
+}
+
+fn interval_text(i: &Option<Interval>, digits: usize) -> String {
+    i.map_or("-".to_string(), |i| {
+        format!(
+            "{:.digits$} [{:.digits$}, {:.digits$}]",
+            i.estimate, i.low, i.high
+        )
+    })
+}
+
+/// The agreement table in Markdown.
+pub fn agreement_markdown(rows: &[Agreement], reference: &Path, compared: &Path) -> String {
+    let method = |m: &MethodResult| {
+        format!(
+            "{}/{}, first pass {}",
+            m.successes,
+            m.runs,
+            interval_text(&m.mean_first_pass, 1)
+        )
+    };
+    let mut s = format!(
+        "Reference: {}; compared: {}.\n\n| experiment | method | reference | compared | P(compared better) | verdict |\n| --- | --- | --- | --- | --- | --- |\n",
+        reference.display(),
+        compared.display()
+    );
+    for r in rows {
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            r.experiment.name(),
+            r.reference.method.name(),
+            method(&r.reference),
+            method(&r.compared),
+            interval_text(&r.probability_of_improvement, 2),
+            r.verdict
+        );
+    }
+    s += &format!(
+        "\nSuccesses of the final test; mean first-pass episode over the runs with a pass, with its stratified bootstrap 95 % interval ({RESAMPLES} resamples); P(compared better) on the claims' per-run order (success first, then the earlier first pass) with its bootstrap interval.\n"
+    );
+    s
+}
+
 /// The claims table in Markdown.
 pub fn markdown(claims: &[Claim]) -> String {
-    let interval = |i: &Option<Interval>, digits: usize| {
-        i.map_or("-".to_string(), |i| {
-            format!(
-                "{:.digits$} [{:.digits$}, {:.digits$}]",
-                i.estimate, i.low, i.high
-            )
-        })
-    };
+    let interval = interval_text;
     let method = |m: &MethodResult| {
         let paper = format!(
             "{}/{PAPER_RUNS}, {}",
@@ -375,6 +525,27 @@ mod tests {
                 first_pass: None,
             }))
             .collect()
+    }
+
+    #[test]
+    fn agreement_reads_the_interval_as_a_difference_between_the_settings() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (e, m) = (Experiment::Table1, Method::OffNac);
+        // The same runs under both settings: P = 1/2 exactly, no difference.
+        let same = runs(8, 2, 10);
+        let row = agree(e, m, &same, &same, 100, &mut rng).unwrap();
+        assert_eq!(row.probability_of_improvement.unwrap().estimate, 0.5);
+        assert_eq!(row.verdict, "no difference found");
+        // Compared runs all succeed early, reference runs all fail: compared better, and the
+        // other way round reference better.
+        let good = runs(20, 0, 5);
+        let bad = runs(0, 20, 0);
+        let row = agree(e, m, &bad, &good, 100, &mut rng).unwrap();
+        assert_eq!(row.probability_of_improvement.unwrap().estimate, 1.0);
+        assert_eq!(row.verdict, "compared better");
+        assert_eq!((row.reference.successes, row.compared.successes), (0, 20));
+        let row = agree(e, m, &good, &bad, 100, &mut rng).unwrap();
+        assert_eq!(row.verdict, "reference better");
     }
 
     #[test]

@@ -99,6 +99,9 @@ pub struct Overrides {
     /// off-NAC's critic with rho = 1 for every stored step (on-NAC has no importance
     /// weights and is unchanged).
     pub unit_weights: bool,
+    /// The physics solver's iterations per step (`SnakeParams::solver_iterations`) of the
+    /// learning task and of the test after learning.
+    pub solver_iterations: Option<usize>,
 }
 
 impl StepRule {
@@ -156,6 +159,11 @@ impl Overrides {
         {
             bail!("--damping must be finite and non-negative, not {eps}");
         }
+        if let Some(n) = self.solver_iterations
+            && !(1..=1000).contains(&n)
+        {
+            bail!("--solver-iterations must lie in 1..=1000, not {n}");
+        }
         Ok(())
     }
 
@@ -201,6 +209,9 @@ impl Overrides {
         }
         if let Some(d) = self.delta {
             settings = settings.with_delta(d);
+        }
+        if let Some(n) = self.solver_iterations {
+            settings.task.snake.solver_iterations = n;
         }
         settings
     }
@@ -543,6 +554,24 @@ mod tests {
     }
 
     #[test]
+    fn the_solver_iterations_change_the_learning_task_and_the_test_and_nothing_else() {
+        let o = Overrides {
+            solver_iterations: Some(1),
+            ..Overrides::default()
+        };
+        for method in [Method::OffNac, Method::Hierarchical] {
+            let mut settings = faithful(method);
+            assert_eq!(settings.task.snake.solver_iterations, 4);
+            let changed = o.apply(settings.clone());
+            assert_eq!(changed.task.snake.solver_iterations, 1);
+            assert_eq!(changed.evaluation_task().snake.solver_iterations, 1);
+            settings.task.snake.solver_iterations = 1;
+            assert_eq!(changed, settings);
+        }
+        assert!(o.check().is_ok());
+    }
+
+    #[test]
     fn bad_overrides_are_refused_before_any_run() {
         let ok = Overrides {
             alpha: Some(0.3),
@@ -571,6 +600,10 @@ mod tests {
             },
             Overrides {
                 cap: Some(0.0),
+                ..ok
+            },
+            Overrides {
+                solver_iterations: Some(0),
                 ..ok
             },
         ] {

@@ -111,6 +111,10 @@ struct RunArgs {
     /// weights (an ablation; separate --out).
     #[arg(long)]
     unit_weights: bool,
+    /// Replace the physics solver's iterations per step (default 4; 1 runs the simulator
+    /// about 1.8 times as fast, see docs/simulator.md; separate --out).
+    #[arg(long)]
+    solver_iterations: Option<usize>,
     /// Recompute the runs whose files differ from the plan (other settings, seeds or code
     /// revision) instead of stopping.
     #[arg(long)]
@@ -211,6 +215,7 @@ fn scale_of(args: &RunArgs) -> Result<Scale> {
             cap: args.cap,
             delta_scale: args.delta_scale,
             unit_weights: args.unit_weights,
+            solver_iterations: args.solver_iterations,
         },
     };
     scale.overrides.check()?;
