@@ -32,7 +32,7 @@ trap stop_browser EXIT
 
 xtask() { cargo run --quiet --release -p xtask -- "$@"; }
 
-xtask replay after --steps 13000 --out "$tmp/after.html" \
+xtask replay after --steps 12900 --out "$tmp/after.html" \
     --print-head-at 3412 --print-head-at 3413 --print-head-at 12000 > "$tmp/heads.jsonl"
 xtask reproduce table1 --runs 1 --episodes 4 --seed 5 --jobs 1 --out "$tmp/results" > /dev/null
 xtask replay curves "$tmp/results/table1/off-nac/run-000.json" --steps 4000 --out "$tmp/curves.html"

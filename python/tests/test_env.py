@@ -113,8 +113,13 @@ def test_start_states():
 def test_observation_encodes_the_paper_state():
     env = make()
     obs, _ = env.reset(seed=2)
-    for _ in range(700):
-        obs, *_ = env.step(1)
+    # Constant impulses curl the robot into a wall within several hundred steps; the state
+    # where the episode ends (or step 700) is as good as any to compare with.
+    for steps in range(1, 701):
+        obs, _, terminated, truncated, _ = env.step(1)
+        if terminated or truncated:
+            break
+    assert steps > 100
     lam, d, nu = env.unwrapped.paper_observation()
     expected = [math.cos(lam), math.sin(lam), d, math.cos(nu), math.sin(nu)]
     np.testing.assert_allclose(obs, expected, rtol=0, atol=1e-6)

@@ -1,7 +1,7 @@
 // The replay page of `cargo xtask replay` in headless Chromium (docs/replay.md). Run by
 // scripts/test-browser.sh, which builds the pages and the expected head positions first and
 // passes them in the environment:
-//   REPLAY_PAGE      a replay page (theta_after, 13,000 steps)
+//   REPLAY_PAGE      a replay page (theta_after, 12,900 steps)
 //   REPLAY_HEADS     JSON lines {"step", "head_x", "head_y"} printed by the Rust rollout
 //   CURVES_PAGE      a learning-curve page of a short run
 //   CHROMIUM         the browser (default /usr/bin/chromium)

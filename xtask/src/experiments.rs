@@ -556,16 +556,16 @@ mod tests {
     #[test]
     fn the_solver_iterations_change_the_learning_task_and_the_test_and_nothing_else() {
         let o = Overrides {
-            solver_iterations: Some(1),
+            solver_iterations: Some(4),
             ..Overrides::default()
         };
         for method in [Method::OffNac, Method::Hierarchical] {
             let mut settings = faithful(method);
-            assert_eq!(settings.task.snake.solver_iterations, 4);
+            assert_eq!(settings.task.snake.solver_iterations, 1);
             let changed = o.apply(settings.clone());
-            assert_eq!(changed.task.snake.solver_iterations, 1);
-            assert_eq!(changed.evaluation_task().snake.solver_iterations, 1);
-            settings.task.snake.solver_iterations = 1;
+            assert_eq!(changed.task.snake.solver_iterations, 4);
+            assert_eq!(changed.evaluation_task().snake.solver_iterations, 4);
+            settings.task.snake.solver_iterations = 4;
             assert_eq!(changed, settings);
         }
         assert!(o.check().is_ok());

@@ -111,8 +111,9 @@ struct RunArgs {
     /// weights (an ablation; separate --out).
     #[arg(long)]
     unit_weights: bool,
-    /// Replace the physics solver's iterations per step (default 4; 1 runs the simulator
-    /// about 1.8 times as fast, see docs/simulator.md; separate --out).
+    /// Replace the physics solver's iterations per step (default 1; 4, the default at
+    /// revision 4d986c6 and before, is about 1.8 times as slow, see docs/simulator.md;
+    /// separate --out).
     #[arg(long)]
     solver_iterations: Option<usize>,
     /// Recompute the runs whose files differ from the plan (other settings, seeds or code

@@ -31,6 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "mass" => p.link_mass = x,
             "omega0" => p.omega0 = x,
             "xi3" => p.xi3 = x,
+            "iters" => p.solver_iterations = x as usize,
             _ => return Err(format!("unknown key {k}").into()),
         }
     }

@@ -46,7 +46,12 @@ pub struct SnakeParams {
     pub control_dt: f64,
     /// Physics steps per control step; the physics step is `control_dt / substeps`.
     pub substeps: usize,
-    /// rapier2d velocity-solver iterations per physics step (joints and wall contacts).
+    /// rapier2d velocity-solver iterations per physics step (joints and wall contacts): the
+    /// substeps of rapier's solver, each re-linearising the joints. Default 1: one solver
+    /// substep of 2 ms, finer than rapier's own default of four substeps of a 1/60 s step;
+    /// the joints drift apart by 76 micrometres on average (at most 3 mm on 150 mm links)
+    /// against 3 micrometres with 4, the calibration behaves the same, and the simulator runs
+    /// about 1.8 times as fast (`docs/simulator.md`).
     pub solver_iterations: usize,
     /// Acceleration of gravity (m/s^2). The plane is horizontal: gravity only loads the
     /// wheels, so it sets the Coulomb friction limits `mu m g`.
@@ -89,7 +94,7 @@ impl Default for SnakeParams {
             link_mass: 0.5,
             control_dt: 0.002,
             substeps: 1,
-            solver_iterations: 4,
+            solver_iterations: 1,
             gravity: 9.81,
             lateral_friction: 3.0,
             rolling_friction: 0.02,

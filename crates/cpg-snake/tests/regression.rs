@@ -8,6 +8,11 @@
 //! the servo law, a rapier upgrade) changes them; then the physical tests in `physics.rs` and
 //! the calibration in bench-tasks are the judges, and the pins are re-recorded with a note.
 //!
+//! The first two pins were recorded with the solver's four iterations per step, the default
+//! until the default became one (the two tests now set four explicitly, so that they keep
+//! pinning the path they were recorded on); the third pins the default of one iteration,
+//! recorded when that default was chosen.
+//!
 //! The bits depend on the platform's `sin`, `cos` and `atan2` (std calls the system's libm), so
 //! the pins hold for the platform they were recorded on, x86_64 Linux, and the tests run only
 //! there.
@@ -78,9 +83,19 @@ fn scene_hash(params: SnakeParams, steps: usize) -> u64 {
 }
 
 #[test]
+fn four_iteration_robot_scene_hash_is_pinned() {
+    let params = SnakeParams {
+        solver_iterations: 4,
+        ..SnakeParams::default()
+    };
+    let h = scene_hash(params, 4000);
+    assert_eq!(h, 0xf3dc_fa27_9a3b_a07a, "scene hash {h:#018x}");
+}
+
+#[test]
 fn default_robot_scene_hash_is_pinned() {
     let h = scene_hash(SnakeParams::default(), 4000);
-    assert_eq!(h, 0xf3dc_fa27_9a3b_a07a, "scene hash {h:#018x}");
+    assert_eq!(h, 0x5bae_cd7b_3ba4_898b, "scene hash {h:#018x}");
 }
 
 #[test]
@@ -90,6 +105,7 @@ fn longer_robot_with_substeps_scene_hash_is_pinned() {
     let params = SnakeParams {
         links: 14,
         substeps: 3,
+        solver_iterations: 4,
         ..SnakeParams::default()
     };
     let h = scene_hash(params, 2000);

@@ -344,16 +344,16 @@ mod tests {
     }
 
     #[test]
-    fn a_page_of_13000_steps_stays_small_and_holds_no_address() {
-        // theta_after from seed 0 runs 13,200 steps before its pass; 13,000 are asked for.
-        let built = build(&parse(&["after", "--steps", "13000"]).unwrap()).unwrap();
+    fn a_page_of_12900_steps_stays_small_and_holds_no_address() {
+        // theta_after from seed 0 runs 12,960 steps before its pass; 12,900 are asked for.
+        let built = build(&parse(&["after", "--steps", "12900"]).unwrap()).unwrap();
         assert!(
-            built.summary.starts_with("13000 steps"),
+            built.summary.starts_with("12900 steps"),
             "{}",
             built.summary
         );
-        // Uncompressed the frames alone would take 13,001 x 38 columns x 2 bytes = 0.99 MB
-        // (1.32 MB as base64); a mailable page must stay under 2 MB whatever the compression.
+        // Uncompressed the frames alone would take 12,901 x 38 columns x 2 bytes = 0.98 MB
+        // (1.31 MB as base64); a mailable page must stay under 2 MB whatever the compression.
         let size = built.html.len();
         assert!(size < 2_000_000, "{size} bytes");
         // Nothing in the page points outside it: no script or style is fetched.
