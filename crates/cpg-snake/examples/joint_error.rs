@@ -7,7 +7,8 @@
 //! which a rigid joint keeps together) is measured; the mean and the largest gap over all
 //! joints and steps are printed, with the wall time of the steps.
 //!
-//! `cargo run --release -p cpg-snake --example joint_error -- [iterations] [steps]` (default 4, 100000)
+//! `cargo run --release -p cpg-snake --example joint_error -- [iterations] [steps]` (default: the
+//! simulator's default of 1 iteration, 100000 steps)
 
 // Only the walls and the start pose of the benchmarks' support module are used here.
 #[allow(dead_code)]
@@ -18,7 +19,11 @@ use cpg_snake::{Snake, SnakeParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let iterations: usize = args.first().map(|s| s.parse()).transpose()?.unwrap_or(4);
+    let iterations: usize = args
+        .first()
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(SnakeParams::default().solver_iterations);
     let steps: usize = args
         .get(1)
         .map(|s| s.parse())

@@ -76,9 +76,13 @@ pub const FAITHFUL_DELTA: f64 = 1e-2;
 /// One method's constants under [`Profile::Tuned`]: the choice of a `cargo xtask tune` run
 /// (successive halving on training seeds, the same grid and budget for every method of the
 /// experiment), whose record `docs/figures/results/tuning/RECORD/tune.json` is committed.
+/// The records named `*-solver1` are the tunings repeated under the simulator's one solver
+/// iteration per physics step (revision 91e81b8, the same commands, grids, budgets and seeds
+/// as the four-iteration records without the suffix, which the profile used before).
 ///
 /// The step rule is chosen per experiment, the same for every method of a comparison, by the
-/// training scores of the paper's own method (off-NAC, the hierarchical policy):
+/// training scores of the paper's own method (off-NAC, the hierarchical policy), measured
+/// under four solver iterations:
 /// - Tables 1 and 2: the Fisher-normalised step. On Table 1 off-NAC's chosen candidate passed
 ///   the course first after 47.8 episodes on average over its last four training runs under
 ///   the plain step of line 31, after 5.5 under the Fisher step; on Table 2 off-NAC_0 and
@@ -111,14 +115,15 @@ impl TunedConstants {
             record,
         };
         match method {
-            Method::OffNac => fisher(1.0, 1e-4, 0.1, "table1-fisher"),
-            Method::OnNac => fisher(0.3, 1e-4, 0.1, "table1-fisher"),
-            Method::OnNacUnbiased => fisher(1.0, 1e-4, 0.01, "table1-fisher"),
-            Method::OffNac0 | Method::OffNac2 => fisher(1.0, 1e-4, 0.1, "table2-fisher"),
-            // The grid widened to alpha = 1e5 (the tree's choice is the same as on the first
-            // grid, 10 to 1e4, whose top it was; the flat policy's moves from 1000 to 1e5).
-            Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain-wide"),
-            Method::Flat32 => plain(100_000.0, 0.01, "table4-plain-wide"),
+            Method::OffNac => fisher(0.3, 1e-4, 0.1, "table1-fisher-solver1"),
+            Method::OnNac => fisher(1.0, 1e-4, 0.1, "table1-fisher-solver1"),
+            Method::OnNacUnbiased => fisher(1.0, 1e-4, 0.01, "table1-fisher-solver1"),
+            Method::OffNac0 | Method::OffNac2 => fisher(1.0, 1e-4, 0.1, "table2-fisher-solver1"),
+            // The grid widened to alpha = 1e5 (under four iterations the tree's choice was the
+            // same as on the first grid, 10 to 1e4, whose top it was, and the flat policy's
+            // moved from 1000 to 1e5; under one iteration the flat policy chose 3e4).
+            Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain-wide-solver1"),
+            Method::Flat32 => plain(30_000.0, 0.01, "table4-plain-wide-solver1"),
         }
     }
 }
