@@ -50,8 +50,9 @@ pub struct SnakeParams {
     /// substeps of rapier's solver, each re-linearising the joints. Default 1: one solver
     /// substep of 2 ms, finer than rapier's own default of four substeps of a 1/60 s step;
     /// the joints drift apart by 76 micrometres on average (at most 3 mm on 150 mm links)
-    /// against 3 micrometres with 4, the calibration behaves the same, and the simulator runs
-    /// about 1.8 times as fast (`docs/simulator.md`).
+    /// against 3 micrometres with 4, the calibrated controllers behave alike, a step needs
+    /// about half the instructions and a Table 1 reproduction runs about 1.8 times as fast
+    /// (`docs/simulator.md`).
     pub solver_iterations: usize,
     /// Acceleration of gravity (m/s^2). The plane is horizontal: gravity only loads the
     /// wheels, so it sets the Coulomb friction limits `mu m g`.
