@@ -22,7 +22,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::store::{load_runs, write_atomic};
+use crate::store::{RunRecord, load_runs, write_atomic};
 use crate::tune::{held_out_plan_name, recorded_choice};
 
 /// Bootstrap resamples of every interval.
@@ -205,6 +205,23 @@ pub const CLAIMS: [(&str, Method, Method); 3] = [
     ),
 ];
 
+/// The claims' view of `runs`, with the learning episodes of the longest record.
+fn results_of(runs: &[RunRecord]) -> (Vec<RunResult>, usize) {
+    let episodes = runs
+        .iter()
+        .map(|r| r.outcome.episodes.len())
+        .max()
+        .unwrap_or(0);
+    let results = runs
+        .iter()
+        .map(|r| RunResult {
+            success: r.outcome.success,
+            first_pass: r.outcome.first_pass,
+        })
+        .collect();
+    (results, episodes)
+}
+
 /// The claims table from the run files under `dir`; `episodes` per experiment is read from
 /// the runs (the length of their records). Seeded: the same files give the same intervals.
 pub fn claims(dir: &Path, seed: u64, source: Source) -> Result<Vec<Claim>> {
@@ -223,19 +240,7 @@ pub fn claims(dir: &Path, seed: u64, source: Source) -> Result<Vec<Claim>> {
                     None => Vec::new(),
                 },
             };
-            let episodes = runs
-                .iter()
-                .map(|r| r.outcome.episodes.len())
-                .max()
-                .unwrap_or(0);
-            let results = runs
-                .iter()
-                .map(|r| RunResult {
-                    success: r.outcome.success,
-                    first_pass: r.outcome.first_pass,
-                })
-                .collect();
-            Ok((results, episodes))
+            Ok(results_of(&runs))
         };
         let (xs, ex) = load(x)?;
         let (ys, ey) = load(y)?;
@@ -365,20 +370,11 @@ pub fn agreement(reference: &Path, compared: &Path, seed: u64) -> Result<Vec<Agr
     for (i, method) in Method::ALL.into_iter().enumerate() {
         let experiment = method.experiment();
         let load = |dir: &Path| -> Result<(Vec<RunResult>, usize)> {
-            let runs = load_runs(dir, experiment.name(), method.name())?;
-            let episodes = runs
-                .iter()
-                .map(|r| r.outcome.episodes.len())
-                .max()
-                .unwrap_or(0);
-            let results = runs
-                .iter()
-                .map(|r| RunResult {
-                    success: r.outcome.success,
-                    first_pass: r.outcome.first_pass,
-                })
-                .collect();
-            Ok((results, episodes))
+            Ok(results_of(&load_runs(
+                dir,
+                experiment.name(),
+                method.name(),
+            )?))
         };
         let (refs, er) = load(reference)?;
         let (comps, ec) = load(compared)?;
@@ -470,7 +466,6 @@ pub fn agreement_markdown(rows: &[Agreement], reference: &Path, compared: &Path)
 
 /// The claims table in Markdown.
 pub fn markdown(claims: &[Claim]) -> String {
-    let interval = interval_text;
     let method = |m: &MethodResult| {
         let paper = format!(
             "{}/{PAPER_RUNS}, {}",
@@ -487,8 +482,8 @@ pub fn markdown(claims: &[Claim]) -> String {
             m.method.name(),
             m.successes,
             m.runs,
-            interval(&m.mean_first_pass, 1),
-            interval(&m.iqm_first_pass, 1)
+            interval_text(&m.mean_first_pass, 1),
+            interval_text(&m.iqm_first_pass, 1)
         )
     };
     let mut s = String::from(
@@ -500,7 +495,7 @@ pub fn markdown(claims: &[Claim]) -> String {
             c.claim,
             method(&c.better),
             method(&c.worse),
-            interval(&c.probability_of_improvement, 2),
+            interval_text(&c.probability_of_improvement, 2),
             c.verdict.name()
         );
     }

@@ -159,10 +159,14 @@ impl Overrides {
         {
             bail!("--damping must be finite and non-negative, not {eps}");
         }
-        if let Some(n) = self.solver_iterations
-            && !(1..=1000).contains(&n)
-        {
-            bail!("--solver-iterations must lie in 1..=1000, not {n}");
+        if let Some(n) = self.solver_iterations {
+            // The simulator's own check of the parameter, so that the range lives in one place.
+            cpg_snake::SnakeParams {
+                solver_iterations: n,
+                ..cpg_snake::SnakeParams::default()
+            }
+            .validate()
+            .with_context(|| format!("--solver-iterations {n}"))?;
         }
         Ok(())
     }
