@@ -103,6 +103,31 @@ pub(crate) fn bernoulli_score_and_log_probability(logit: f64, action: usize) -> 
     }
 }
 
+/// Steps per chunk of the hierarchical batch path: their logits first, then the exponentials
+/// and logarithms of all of them in one tight loop (the calls of neighbouring steps overlap
+/// there, where between two steps' 32 features each would wait for the last), then their
+/// features. (The flat policy's four features leave no such wait: chunking it measured no
+/// faster.)
+pub(crate) const CHUNK: usize = 64;
+
+/// [`bernoulli_score_and_log_probability`] for a chunk of steps: the scores into `scores`,
+/// log pi into `log_probabilities` (all three slices as long as `logits`).
+pub(crate) fn bernoulli_chunk(
+    logits: &[f64],
+    actions: &[usize],
+    scores: &mut [f64],
+    log_probabilities: &mut [f64],
+) {
+    for (((&logit, &action), score), log_probability) in logits
+        .iter()
+        .zip(actions)
+        .zip(scores.iter_mut())
+        .zip(log_probabilities.iter_mut())
+    {
+        (*score, *log_probability) = bernoulli_score_and_log_probability(logit, action);
+    }
+}
+
 /// d log Bi(1, p)(a) / d u = a - p (the reference for the combined function).
 #[cfg(test)]
 pub(crate) fn bernoulli_score(logit: f64, action: usize) -> f64 {
@@ -445,8 +470,12 @@ pub(crate) mod tests {
     #[test]
     fn flat_batch_features_equal_per_step_features_bit_for_bit() {
         let mut rng = ChaCha8Rng::seed_from_u64(31);
-        for policy in [FlatCpgPolicy::four(), FlatCpgPolicy::thirty_two()] {
-            let (n, e, steps) = (policy.parameter_dim(), policy.encoding_dim(), 50);
+        // Several lengths, some across a multiple of the hierarchical batch's chunk.
+        let cases = [FlatCpgPolicy::four(), FlatCpgPolicy::thirty_two()]
+            .into_iter()
+            .flat_map(|policy| [50, CHUNK, 2 * CHUNK + 3].map(|steps| (policy, steps)));
+        for (policy, steps) in cases {
+            let (n, e) = (policy.parameter_dim(), policy.encoding_dim());
             let theta: Vec<f64> = (0..n).map(|_| rng.random_range(-40.0..40.0)).collect();
             let mut encodings = vec![0.0; steps * e];
             let mut actions = vec![0; steps];
@@ -459,7 +488,8 @@ pub(crate) mod tests {
                 policy.encode(&observation, &mut encodings[t * e..(t + 1) * e]);
                 actions[t] = usize::from(rng.random_bool(0.5));
             }
-            for block in [0..n, 1..n - 1, n - 1..n] {
+            // The empty block still gives every log pi.
+            for block in [0..n, 1..n - 1, n - 1..n, 0..0] {
                 let m = block.len();
                 let mut batch = vec![0.0; steps * m];
                 let mut batch_log = vec![0.0; steps];

@@ -8,8 +8,8 @@ use rand::Rng;
 
 use crate::BinaryTree;
 use crate::cpg::{
-    CpgObservation, IMPULSE, LOGIT_BIAS, NO_IMPULSE, PHASE_OFFSET, bernoulli_log_probability,
-    bernoulli_score_and_log_probability,
+    CHUNK, CpgObservation, IMPULSE, LOGIT_BIAS, NO_IMPULSE, PHASE_OFFSET, bernoulli_chunk,
+    bernoulli_log_probability, bernoulli_score_and_log_probability,
 };
 use crate::gaussians::{LEAVES, leaf_basis};
 
@@ -104,25 +104,120 @@ impl HierarchicalCpgPolicy {
         }
         let layer = self.tree.layer_range(n);
         let m = layer.len();
-        let width = LEAVES / m;
         let e = 1 + LEAVES;
-        for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
-            let encoding = &encodings[t * e..(t + 1) * e];
-            let leaves = &encoding[1..];
-            let logit = Self::logit(&coefficients, encoding);
-            let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
-            let scale = score * encoding[0];
-            let row = &mut features[t * m..(t + 1) * m];
-            for (i, (slot, j)) in row.iter_mut().zip(layer.clone()).enumerate() {
-                let span = i * width..(i + 1) * width;
-                let node: f64 = below[span.clone()]
-                    .iter()
-                    .zip(&leaves[span])
-                    .map(|(w, x)| w * x)
-                    .sum();
-                *slot = scale * ancestors[j] * node;
+        assert!(
+            encodings.len() == actions.len() * e
+                && features.len() == actions.len() * m
+                && log_probabilities.len() == actions.len(),
+            "HierarchicalCpgPolicy::compatible_features_batch called with inconsistent lengths"
+        );
+        let weights = LayerWeights {
+            coefficients: &coefficients,
+            below: &below,
+            ancestors: &ancestors[layer.clone()],
+        };
+        // Each layer-n node sums LEAVES / m leaves; the sum's length as a constant unrolls it.
+        match LEAVES / m {
+            1 => weights.batch::<1>(encodings, actions, features, log_probabilities),
+            2 => weights.batch::<2>(encodings, actions, features, log_probabilities),
+            4 => weights.batch::<4>(encodings, actions, features, log_probabilities),
+            8 => weights.batch::<8>(encodings, actions, features, log_probabilities),
+            _ => weights.batch::<16>(encodings, actions, features, log_probabilities),
+        }
+    }
+}
+
+/// Steps whose Psi^0 are summed side by side, one per lane. Each lane adds its step's products
+/// in the order of the one-step sum, so every value is the same to the bit; the independent
+/// sums keep the adder busy where one sum would wait for each addition in turn.
+const LANES: usize = 4;
+
+/// What one layer's compatible features need of theta, computed once per batch: the effective
+/// leaf coefficients Theta (eq. 32), the weights w_l from each leaf up to the layer, and the
+/// layer's ancestor products.
+struct LayerWeights<'a> {
+    coefficients: &'a [f64; LEAVES],
+    below: &'a [f64; LEAVES],
+    ancestors: &'a [f64],
+}
+
+impl LayerWeights<'_> {
+    /// The batch for a layer whose nodes sum `W` leaves each, a chunk of steps at a time:
+    /// their logits, then their exponentials and logarithms, then their features.
+    fn batch<const W: usize>(
+        &self,
+        encodings: &[f64],
+        actions: &[usize],
+        features: &mut [f64],
+        log_probabilities: &mut [f64],
+    ) {
+        let e = 1 + LEAVES;
+        let m = self.ancestors.len();
+        let chunks = encodings
+            .chunks(CHUNK * e)
+            .zip(actions.chunks(CHUNK))
+            .zip(log_probabilities.chunks_mut(CHUNK));
+        for (chunk, ((encodings, actions), log_probabilities)) in chunks.enumerate() {
+            let steps = actions.len();
+            let mut logits = [0.0; CHUNK];
+            self.logits(encodings, &mut logits[..steps]);
+            let mut scores = [0.0; CHUNK];
+            bernoulli_chunk(
+                &logits[..steps],
+                actions,
+                &mut scores[..steps],
+                log_probabilities,
+            );
+            let first = chunk * CHUNK;
+            for (t, (encoding, score)) in encodings.chunks_exact(e).zip(&scores).enumerate() {
+                let row = &mut features[(first + t) * m..(first + t + 1) * m];
+                self.features::<W>(encoding, *score, row);
             }
-            *out = log_probability;
+        }
+    }
+
+    /// The logits of eq. 29 of the steps of `encodings` (one per entry of `logits`), the sums
+    /// of eq. 31 `LANES` steps at a time, each lane in the order of
+    /// `HierarchicalCpgPolicy::logit`.
+    fn logits(&self, encodings: &[f64], logits: &mut [f64]) {
+        let e = 1 + LEAVES;
+        let mut groups = encodings.chunks_exact(LANES * e);
+        let mut out = logits.chunks_exact_mut(LANES);
+        for (group, out) in (&mut groups).zip(&mut out) {
+            let rows: [&[f64; 1 + LEAVES]; LANES] = std::array::from_fn(|lane| {
+                group[lane * e..(lane + 1) * e]
+                    .first_chunk()
+                    .expect("an encoding of 1 + LEAVES numbers")
+            });
+            let mut psi0 = [-0.0; LANES];
+            for (i, c) in self.coefficients.iter().enumerate() {
+                for (sum, row) in psi0.iter_mut().zip(&rows) {
+                    *sum += c * row[1 + i];
+                }
+            }
+            for ((logit, row), psi0) in out.iter_mut().zip(&rows).zip(psi0) {
+                *logit = row[0] * psi0 - LOGIT_BIAS;
+            }
+        }
+        let rest = groups.remainder().chunks_exact(e);
+        for (logit, encoding) in out.into_remainder().iter_mut().zip(rest) {
+            *logit = HierarchicalCpgPolicy::logit(self.coefficients, encoding);
+        }
+    }
+
+    /// One step's features from its score a - p: (a - p) cos(Lambda - 1.5) times the ancestor
+    /// product times the node output (the leaves' weighted sum, in leaf order).
+    #[inline(always)]
+    fn features<const W: usize>(&self, encoding: &[f64], score: f64, row: &mut [f64]) {
+        let scale = score * encoding[0];
+        let leaves = &encoding[1..];
+        for (i, (slot, ancestor)) in row.iter_mut().zip(self.ancestors).enumerate() {
+            // As `Iterator::sum` adds: from -0.0, one product after the other.
+            let mut node = -0.0;
+            for k in i * W..(i + 1) * W {
+                node += self.below[k] * leaves[k];
+            }
+            *slot = scale * ancestor * node;
         }
     }
 }
@@ -319,6 +414,100 @@ mod tests {
                         "block {block:?} step {t} feature {i}: {a} vs {b}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The layer batch as one step after the other, with the sums written as iterator sums:
+    /// the arithmetic the lanes of `LayerWeights::batch` must repeat to the bit, so that
+    /// learning runs stay the same.
+    fn one_step_layer_batch(
+        policy: &HierarchicalCpgPolicy,
+        theta: &[f64],
+        n: usize,
+        encodings: &[f64],
+        actions: &[usize],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let tree = policy.tree();
+        let mut ancestors = [0.0; PARAMETERS];
+        tree.ancestor_products(theta, &mut ancestors);
+        let coefficients = policy.coefficients(theta);
+        let mut below = [1.0; LEAVES];
+        for layer in n + 1..=tree.height() {
+            let base = tree.parameter_index(layer, 1);
+            for (l, w) in below.iter_mut().enumerate() {
+                *w *= theta[base + (l >> (tree.height() - layer))];
+            }
+        }
+        let layer = tree.layer_range(n);
+        let (m, e) = (layer.len(), 1 + LEAVES);
+        let width = LEAVES / m;
+        let mut features = vec![0.0; actions.len() * m];
+        let mut logs = vec![0.0; actions.len()];
+        for (t, &action) in actions.iter().enumerate() {
+            let encoding = &encodings[t * e..(t + 1) * e];
+            let logit = HierarchicalCpgPolicy::logit(&coefficients, encoding);
+            let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
+            let scale = score * encoding[0];
+            for (i, j) in layer.clone().enumerate() {
+                let span = i * width..(i + 1) * width;
+                let node: f64 = below[span.clone()]
+                    .iter()
+                    .zip(&encoding[1..][span])
+                    .map(|(w, x)| w * x)
+                    .sum();
+                features[t * m + i] = scale * ancestors[j] * node;
+            }
+            logs[t] = log_probability;
+        }
+        (features, logs)
+    }
+
+    /// Four steps side by side give the bits of one step after the other, for every layer,
+    /// trajectory lengths around multiples of the lane count, signed zeros among the leaves
+    /// and parameters large enough to saturate the impulse probability.
+    #[test]
+    fn lanes_repeat_the_one_step_arithmetic_bit_for_bit() {
+        let policy = HierarchicalCpgPolicy::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let e = policy.encoding_dim();
+        for (case, steps) in [0, 1, 3, 4, 5, 8, 11, 64, 67, 131].into_iter().enumerate() {
+            let spread = if case % 2 == 0 { 2.0 } else { 40.0 };
+            let theta: Vec<f64> = (0..62).map(|_| rng.random_range(-spread..spread)).collect();
+            let mut encodings = vec![0.0; steps * e];
+            let mut actions = vec![0; steps];
+            for t in 0..steps {
+                policy.encode(
+                    &random_observation(&mut rng),
+                    &mut encodings[t * e..(t + 1) * e],
+                );
+                if t % 5 == 2 {
+                    encodings[t * e + 1 + t % LEAVES] = -0.0;
+                }
+                actions[t] = usize::from(rng.random_bool(0.5));
+            }
+            for n in 1..=5 {
+                let block = policy.tree().layer_range(n);
+                let m = block.len();
+                let mut features = vec![f64::NAN; steps * m];
+                let mut logs = vec![f64::NAN; steps];
+                policy.compatible_features_batch(
+                    &theta,
+                    &encodings,
+                    &actions,
+                    block,
+                    &mut features,
+                    &mut logs,
+                );
+                let (want_features, want_logs) =
+                    one_step_layer_batch(&policy, &theta, n, &encodings, &actions);
+                let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&logs), bits(&want_logs), "steps {steps} layer {n}");
+                assert_eq!(
+                    bits(&features),
+                    bits(&want_features),
+                    "steps {steps} layer {n}"
+                );
             }
         }
     }

@@ -59,7 +59,8 @@ pub(crate) trait StreamSource {
     }
     /// Writes z_t = `decay` z_{t-1} + c_t phi_t into `z` (from `previous` = z_{t-1}) and the
     /// difference of features of step t into `d` (its first q entries), with the same
-    /// arithmetic as the reference recursion; returns |phi_t|_1.
+    /// arithmetic as the reference recursion; returns |phi_t|_1, summed in any order (it only
+    /// feeds the screen, which bounds).
     fn write_step(
         &self,
         t: usize,
@@ -227,14 +228,13 @@ impl StreamSource for ShapedQ<'_> {
         }
         let next = &self.0.features[(t + 1) * q..(t + 2) * q];
         let scale = gamma * rho_at(self.0.rho, t + 1);
-        // One loop: the trace, the difference and the norm from one read.
-        let mut norm = 0.0;
+        // One loop for the trace and the difference, with no sum in it so that it runs in
+        // vector registers; the norm from the same entries, still in the first-level cache.
         for ((((zi, pi), di), a), b) in z.iter_mut().zip(previous).zip(d).zip(now).zip(next) {
             *zi = decay * *pi + c * *a;
             *di = a - scale * b;
-            norm += a.abs();
         }
-        norm
+        l1_norm(now)
     }
     fn tail_is_valid(&self) -> bool {
         let q = self.0.dim;
@@ -274,28 +274,26 @@ impl StreamSource for ShapedAdvantage<'_> {
         let (prev_psi, prev_adv) = previous.split_at(p);
         let (d_psi, d_rest) = d.split_at_mut(p);
         let d_adv = &mut d_rest[..m];
-        let mut norm = 0.0;
         if t + 1 == self.len() && self.0.end == EpisodeEnd::Terminal {
             trace_into(z_psi, prev_psi, psi, decay, c);
             d_psi.copy_from_slice(psi);
-            norm += l1_norm(psi);
         } else {
             let next = &self.0.state_features[(t + 1) * p..(t + 2) * p];
-            // One loop per part: the trace, the difference and the norm from one read.
+            // One loop per part for the trace and the difference, with no sum in it so that
+            // it runs in vector registers; the norm below reads the same entries from the
+            // first-level cache.
             for ((((zi, pi), di), a), b) in
                 z_psi.iter_mut().zip(prev_psi).zip(d_psi).zip(psi).zip(next)
             {
                 *zi = decay * *pi + c * *a;
                 *di = a - gamma * b;
-                norm += a.abs();
             }
         }
         for (((zi, pi), di), a) in z_adv.iter_mut().zip(prev_adv).zip(d_adv).zip(adv) {
             *zi = decay * *pi + c * *a;
             *di = *a;
-            norm += a.abs();
         }
-        norm
+        l1_norm(psi) + l1_norm(adv)
     }
     fn tail_is_valid(&self) -> bool {
         let p = self.0.state_dim;

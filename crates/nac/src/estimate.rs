@@ -127,21 +127,30 @@ impl Workspace {
                     log_pi,
                 );
                 // Line 16: rho_t = pi / b, from log-probabilities so that tiny probabilities
-                // neither underflow nor divide by zero.
+                // neither underflow nor divide by zero: log rho_t first, then the
+                // exponentials in a loop of their own, where the calls of neighbouring steps
+                // overlap, then the recursions that need them.
                 let mut log_weight = 0.0;
+                for (log_rho, (&log_target, &log_behaviour)) in rho_out
+                    .iter_mut()
+                    .zip(log_pi.iter().zip(&trajectory.behaviour_log_probabilities))
+                {
+                    *log_rho = if unit_weights {
+                        0.0
+                    } else {
+                        log_target - log_behaviour
+                    };
+                    log_weight += *log_rho;
+                }
+                for rho in rho_out.iter_mut() {
+                    *rho = rho.exp();
+                }
                 let mut c = 0.0;
                 for t in 0..t_len {
                     if saturated_log_probability(log_pi[t]) {
                         saturated += 1;
                     }
-                    let log_rho = if unit_weights {
-                        0.0
-                    } else {
-                        log_pi[t] - trajectory.behaviour_log_probabilities[t]
-                    };
-                    log_weight += log_rho;
-                    let rho = log_rho.exp();
-                    rho_out[t] = rho;
+                    let rho = rho_out[t];
                     rho_sum += rho;
                     let g = trajectory.start_weights[t];
                     c = match restart {
@@ -247,16 +256,38 @@ pub(crate) fn fisher_quadratic(features: &[f64], weights: &[f64], eta: &[f64], s
     if m == 0 || sum <= 0.0 {
         return 0.0;
     }
-    let total: f64 = features
+    let steps = (features.len() / m).min(weights.len());
+    let (features, weights) = (&features[..steps * m], &weights[..steps]);
+    // As `Iterator::sum` adds: from -0.0, one step after the other. The projections of
+    // `LANES` steps are summed side by side, each in the order of a single one, so that the
+    // result is the same to the bit while the independent sums keep the adder busy.
+    let mut total = -0.0;
+    let mut rows = features.chunks_exact(LANES * m);
+    let mut step_weights = weights.chunks_exact(LANES);
+    for (block, w) in (&mut rows).zip(&mut step_weights) {
+        let mut projections = [-0.0; LANES];
+        for (k, e) in eta.iter().enumerate() {
+            for (lane, projection) in projections.iter_mut().enumerate() {
+                *projection += block[lane * m + k] * e;
+            }
+        }
+        for (w, projection) in w.iter().zip(projections) {
+            total += w * projection * projection;
+        }
+    }
+    for (phi, w) in rows
+        .remainder()
         .chunks_exact(m)
-        .zip(weights)
-        .map(|(phi, w)| {
-            let projection: f64 = phi.iter().zip(eta).map(|(a, b)| a * b).sum();
-            w * projection * projection
-        })
-        .sum();
+        .zip(step_weights.remainder())
+    {
+        let projection: f64 = phi.iter().zip(eta).map(|(a, b)| a * b).sum();
+        total += w * projection * projection;
+    }
     total / sum
 }
+
+/// Steps whose projections `fisher_quadratic` sums side by side.
+const LANES: usize = 4;
 
 pub(crate) fn euclidean_norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
@@ -284,6 +315,36 @@ pub(crate) fn kish_from_logs(log_weights: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::kish_from_logs;
+
+    /// The lanes give the bits of the one-step sum, over lengths around multiples of the
+    /// lane count and a weight slice longer than the features (as the workspace's buffers are).
+    #[test]
+    fn fisher_quadratic_lanes_repeat_the_one_step_sum() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for m in [1, 3, 4, 32] {
+            for steps in [0, 1, 3, 4, 5, 9, 130] {
+                let features: Vec<f64> = (0..steps * m)
+                    .map(|_| rng.random_range(-3.0..3.0))
+                    .collect();
+                let weights: Vec<f64> =
+                    (0..steps + 2).map(|_| rng.random_range(0.0..4.0)).collect();
+                let eta: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let sum: f64 = weights[..steps].iter().sum::<f64>().max(1.0);
+                let one_step: f64 = features
+                    .chunks_exact(m)
+                    .zip(&weights)
+                    .map(|(phi, w)| {
+                        let projection: f64 = phi.iter().zip(&eta).map(|(a, b)| a * b).sum();
+                        w * projection * projection
+                    })
+                    .sum::<f64>()
+                    / sum;
+                let lanes = super::fisher_quadratic(&features, &weights, &eta, sum);
+                assert_eq!(lanes.to_bits(), one_step.to_bits(), "m {m} steps {steps}");
+            }
+        }
+    }
 
     #[test]
     fn kish_effective_sample_size() {
