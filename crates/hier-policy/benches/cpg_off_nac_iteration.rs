@@ -2,7 +2,8 @@
 //! trajectories of 3000 steps for the paper's CPG policies: the flat four-parameter policy
 //! (q = 4 + 4 = 8) and the hierarchical policy training its leaf layer (q = 32 + 32 = 64).
 //! Before the timed runs it prints the split between recomputing rho and the compatible
-//! features and the critic (build A and b, solve).
+//! features and the critic (build A and b, solve). `libm_floor_3_calls_per_step` times the
+//! three libm calls per stored step the iteration cannot avoid, alone, as its baseline.
 
 // criterion_group! generates an undocumented public function.
 #![allow(missing_docs)]
@@ -114,6 +115,23 @@ fn iteration(c: &mut Criterion) {
 
     let mut flat = learner(FlatCpgPolicy::four(), THETA_AFTER.to_vec(), Par::Seq);
     report("flat-4, q = 8", &mut flat, 0..4);
+    // The floor of the recomputation under the system's libm: the three calls per step the
+    // iteration makes (exp and ln_1p for pi_theta and its score, exp for rho), back to back
+    // over K x T arguments of the sizes they take, with nothing else.
+    let arguments: Vec<f64> = {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        (0..K * T).map(|_| rng.random_range(-12.0..0.0)).collect()
+    };
+    group.bench_function("libm_floor_3_calls_per_step", |b| {
+        b.iter(|| {
+            let mut total = 0.0;
+            for &x in &arguments {
+                let e = x.exp();
+                total += e.ln_1p() + (0.5 * x).exp();
+            }
+            std::hint::black_box(total)
+        })
+    });
     group.bench_with_input(BenchmarkId::new("flat4", 8), &8, |b, _| {
         b.iter(|| flat.natural_gradient(0..4).unwrap())
     });

@@ -127,30 +127,21 @@ impl Workspace {
                     log_pi,
                 );
                 // Line 16: rho_t = pi / b, from log-probabilities so that tiny probabilities
-                // neither underflow nor divide by zero: log rho_t first, then the
-                // exponentials in a loop of their own, where the calls of neighbouring steps
-                // overlap, then the recursions that need them.
+                // neither underflow nor divide by zero.
                 let mut log_weight = 0.0;
-                for (log_rho, (&log_target, &log_behaviour)) in rho_out
-                    .iter_mut()
-                    .zip(log_pi.iter().zip(&trajectory.behaviour_log_probabilities))
-                {
-                    *log_rho = if unit_weights {
-                        0.0
-                    } else {
-                        log_target - log_behaviour
-                    };
-                    log_weight += *log_rho;
-                }
-                for rho in rho_out.iter_mut() {
-                    *rho = rho.exp();
-                }
                 let mut c = 0.0;
                 for t in 0..t_len {
                     if saturated_log_probability(log_pi[t]) {
                         saturated += 1;
                     }
-                    let rho = rho_out[t];
+                    let log_rho = if unit_weights {
+                        0.0
+                    } else {
+                        log_pi[t] - trajectory.behaviour_log_probabilities[t]
+                    };
+                    log_weight += log_rho;
+                    let rho = log_rho.exp();
+                    rho_out[t] = rho;
                     rho_sum += rho;
                     let g = trajectory.start_weights[t];
                     c = match restart {
