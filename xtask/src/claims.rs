@@ -44,8 +44,9 @@ pub struct ClaimsArgs {
     /// Instead of the paper's claims, compare each method's runs under DIR with the same
     /// method's runs under this directory of another `reproduce` (the same experiments under
     /// other settings, for example `--solver-iterations`): P(a run under DIR is better than
-    /// one under AGAINST), written to DIR/agreement.json and DIR/agreement.md.
-    #[arg(long, value_name = "AGAINST")]
+    /// one under AGAINST), written to DIR/agreement.json and DIR/agreement.md. The
+    /// agreement reads the runs of `reproduce`, so `--tuned` is refused beside it.
+    #[arg(long, value_name = "AGAINST", conflicts_with = "tuned")]
     against: Option<PathBuf>,
 }
 
@@ -508,6 +509,23 @@ pub fn markdown(claims: &[Claim]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The agreement reads the runs of `reproduce` only: `--tuned` beside `--against` is an
+    /// error of the command line, not silently ignored.
+    #[test]
+    fn against_refuses_tuned() {
+        use clap::Parser;
+        #[derive(clap::Parser, Debug)]
+        struct Cli {
+            #[command(flatten)]
+            claims: ClaimsArgs,
+        }
+        let parse = |args: &[&str]| Cli::try_parse_from(args.iter().copied());
+        let error = parse(&["claims", "new", "--against", "old", "--tuned"]).unwrap_err();
+        assert_eq!(error.kind(), clap::error::ErrorKind::ArgumentConflict);
+        assert!(parse(&["claims", "new", "--against", "old"]).is_ok());
+        assert!(parse(&["claims", "new", "--tuned"]).is_ok());
+    }
 
     fn runs(successes: usize, failures: usize, first: usize) -> Vec<RunResult> {
         (0..successes)

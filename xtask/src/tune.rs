@@ -22,7 +22,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use bench_tasks::experiments::{
     Experiment, FigureRun, Method, MethodSettings, PolicyForm, Profile, TUNE_SEED_STREAM,
     max_abs_leaf_coefficient,
@@ -405,6 +405,10 @@ pub struct TuneRecord {
     pub master_seed: u64,
     /// The git revision.
     pub git_revision: String,
+    /// The simulator's parameters every run of the tuning used (the same for every method
+    /// and candidate). Records written before it was recorded lack it; their physics only
+    /// their revision tells.
+    pub physics: cpg_snake::SnakeParams,
     /// Each method's rounds, choice and held-out result.
     pub methods: Vec<MethodTuning>,
 }
@@ -443,6 +447,17 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     let out = ctx.out.clone();
     let grid = Candidate::grid(&axes);
     let methods: Vec<Method> = experiment.entries().iter().map(|e| e.method).collect();
+    let physics = grid
+        .first()
+        .zip(methods.first())
+        .map(|(c, &m)| c.settings(m).task.snake)
+        .context("an empty grid or an experiment without methods")?;
+    debug_assert!(
+        methods
+            .iter()
+            .all(|&m| grid.iter().all(|c| c.settings(m).task.snake == physics)),
+        "every run of a tuning has the same physics"
+    );
     let mut tunings: Vec<MethodTuning> = methods
         .iter()
         .map(|&method| MethodTuning {
@@ -568,6 +583,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         budget_episodes: per_method,
         master_seed: args.seed,
         git_revision: git_revision(),
+        physics,
         methods: tunings,
     };
     let dir = out.join(experiment.name());
@@ -1179,6 +1195,18 @@ mod tests {
                 choice.settings(method),
                 MethodSettings::with_profile(method, Profile::Tuned)
             );
+            // And under the record's physics, where the record names it.
+            let record: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+            if let Some(physics) = record.get("physics") {
+                let profile = MethodSettings::with_profile(method, Profile::Tuned);
+                assert_eq!(
+                    *physics,
+                    serde_json::to_value(&profile.task.snake).unwrap(),
+                    "{}: the record's physics",
+                    method.name()
+                );
+            }
         }
     }
 
