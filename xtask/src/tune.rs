@@ -1195,7 +1195,8 @@ mod tests {
                 choice.settings(method),
                 MethodSettings::with_profile(method, Profile::Tuned)
             );
-            // And under the record's physics, where the record names it.
+            // And under the record's physics, where the record names it (records written
+            // before the field existed, all the committed ones so far, do not).
             let record: serde_json::Value =
                 serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
             if let Some(physics) = record.get("physics") {

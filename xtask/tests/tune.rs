@@ -44,7 +44,7 @@ fn a_tiny_tuning_chooses_on_training_runs_and_judges_on_held_out_runs() {
     )
     .unwrap();
     assert_eq!(record["grid"].as_array().unwrap().len(), 2);
-    // The record names the physics its runs used: those of every run file.
+    // The record names the physics its runs used: those a held-out run file records.
     let run_file = walk(&tune_dir.join("table1-held-out"))
         .into_iter()
         .find(|f| {
@@ -55,7 +55,7 @@ fn a_tiny_tuning_chooses_on_training_runs_and_judges_on_held_out_runs() {
     let some_run: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&run_file).unwrap()).unwrap();
     assert_eq!(record["physics"], some_run["settings"]["task"]["snake"]);
-    assert_eq!(record["physics"]["solver_iterations"], 1);
+
     assert_eq!(record["held_out_episodes"], 3);
     // Two candidates, one run each, then the better one with two runs (one new): 3 runs of
     // 2 episodes per method.

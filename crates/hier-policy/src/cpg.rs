@@ -470,7 +470,7 @@ pub(crate) mod tests {
     #[test]
     fn flat_batch_features_equal_per_step_features_bit_for_bit() {
         let mut rng = ChaCha8Rng::seed_from_u64(31);
-        // Several lengths, some across a multiple of the hierarchical batch's chunk.
+        // Several lengths, shorter and longer than the hierarchical batch's chunk of steps.
         let cases = [FlatCpgPolicy::four(), FlatCpgPolicy::thirty_two()]
             .into_iter()
             .flat_map(|policy| [50, CHUNK, 2 * CHUNK + 3].map(|steps| (policy, steps)));

@@ -122,7 +122,10 @@ impl HierarchicalCpgPolicy {
             2 => weights.batch::<2>(encodings, actions, features, log_probabilities),
             4 => weights.batch::<4>(encodings, actions, features, log_probabilities),
             8 => weights.batch::<8>(encodings, actions, features, log_probabilities),
-            _ => weights.batch::<16>(encodings, actions, features, log_probabilities),
+            16 => weights.batch::<16>(encodings, actions, features, log_probabilities),
+            width => {
+                unreachable!("a layer of the height-5 tree has nodes of 1-16 leaves, not {width}")
+            }
         }
     }
 }
