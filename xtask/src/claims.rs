@@ -70,13 +70,7 @@ pub fn run(args: &ClaimsArgs) -> Result<()> {
         }
         let table = agreement(reference, &args.dir, args.seed)?;
         let text = agreement_markdown(&table, reference, &args.dir);
-        write_atomic(
-            &args.dir.join("agreement.json"),
-            &serde_json::to_vec_pretty(&table)?,
-        )?;
-        write_atomic(&args.dir.join("agreement.md"), text.as_bytes())?;
-        println!("{text}");
-        return Ok(());
+        return publish(&args.dir, "agreement", &table, &text);
     }
     let source = if args.tuned {
         Source::Tuned
@@ -85,11 +79,16 @@ pub fn run(args: &ClaimsArgs) -> Result<()> {
     };
     let table = claims(&args.dir, args.seed, source)?;
     let text = markdown(&table);
+    publish(&args.dir, "claims", &table, &text)
+}
+
+/// Writes `table` as DIR/NAME.json and `text` as DIR/NAME.md, and prints the text.
+fn publish<T: Serialize>(dir: &Path, name: &str, table: &T, text: &str) -> Result<()> {
     write_atomic(
-        &args.dir.join("claims.json"),
-        &serde_json::to_vec_pretty(&table)?,
+        &dir.join(format!("{name}.json")),
+        &serde_json::to_vec_pretty(table)?,
     )?;
-    write_atomic(&args.dir.join("claims.md"), text.as_bytes())?;
+    write_atomic(&dir.join(format!("{name}.md")), text.as_bytes())?;
     println!("{text}");
     Ok(())
 }

@@ -1191,16 +1191,13 @@ mod tests {
             );
             assert_eq!(choice.delta, tuned.delta, "{}", method.name());
             // The profile runs exactly that candidate.
-            assert_eq!(
-                choice.settings(method),
-                MethodSettings::with_profile(method, Profile::Tuned)
-            );
+            let profile = MethodSettings::with_profile(method, Profile::Tuned);
+            assert_eq!(choice.settings(method), profile);
             // And under the record's physics, where the record names it (records written
             // before the field existed, all the committed ones so far, do not).
             let record: serde_json::Value =
                 serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
             if let Some(physics) = record.get("physics") {
-                let profile = MethodSettings::with_profile(method, Profile::Tuned);
                 assert_eq!(
                     *physics,
                     serde_json::to_value(&profile.task.snake).unwrap(),

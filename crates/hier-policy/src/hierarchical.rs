@@ -78,6 +78,20 @@ impl HierarchicalCpgPolicy {
 }
 
 impl HierarchicalCpgPolicy {
+    /// The weights w_l of eq. 23 unrolled: for each leaf l the product of the parameters on
+    /// its path below layer n (all one for the leaf layer).
+    fn below(&self, theta: &[f64], n: usize) -> [f64; LEAVES] {
+        let height = self.tree.height();
+        let mut below = [1.0; LEAVES];
+        for layer in n + 1..=height {
+            let base = self.tree.parameter_index(layer, 1);
+            for (l, w) in below.iter_mut().enumerate() {
+                *w *= theta[base + (l >> (height - layer))];
+            }
+        }
+        below
+    }
+
     /// The compatible features of one whole layer n for a trajectory, without the full tree
     /// per step: Psi^0 = sum_l Theta_l Psi^N_l (eq. 31) with Theta from eq. 32, and each layer-n
     /// node output Psi^n_i = sum over its leaves l of w_l Psi^N_l, where w_l is the product of
@@ -93,15 +107,8 @@ impl HierarchicalCpgPolicy {
         features: &mut [f64],
         log_probabilities: &mut [f64],
     ) {
-        let height = self.tree.height();
         let coefficients = self.coefficients(theta);
-        let mut below = [1.0; LEAVES];
-        for layer in n + 1..=height {
-            let base = self.tree.parameter_index(layer, 1);
-            for (l, w) in below.iter_mut().enumerate() {
-                *w *= theta[base + (l >> (height - layer))];
-            }
-        }
+        let below = self.below(theta, n);
         let layer = self.tree.layer_range(n);
         let m = layer.len();
         let e = 1 + LEAVES;
@@ -156,11 +163,13 @@ impl LayerWeights<'_> {
     ) {
         let e = 1 + LEAVES;
         let m = self.ancestors.len();
+        // A layer has at least two nodes, so the feature rows are never empty.
         let chunks = encodings
             .chunks(CHUNK * e)
             .zip(actions.chunks(CHUNK))
-            .zip(log_probabilities.chunks_mut(CHUNK));
-        for (chunk, ((encodings, actions), log_probabilities)) in chunks.enumerate() {
+            .zip(log_probabilities.chunks_mut(CHUNK))
+            .zip(features.chunks_mut(CHUNK * m));
+        for (((encodings, actions), log_probabilities), features) in chunks {
             let steps = actions.len();
             let mut logits = [0.0; CHUNK];
             self.logits(encodings, &mut logits[..steps]);
@@ -171,9 +180,11 @@ impl LayerWeights<'_> {
                 &mut scores[..steps],
                 log_probabilities,
             );
-            let first = chunk * CHUNK;
-            for (t, (encoding, score)) in encodings.chunks_exact(e).zip(&scores).enumerate() {
-                let row = &mut features[(first + t) * m..(first + t + 1) * m];
+            let rows = encodings
+                .chunks_exact(e)
+                .zip(&scores)
+                .zip(features.chunks_exact_mut(m));
+            for ((encoding, score), row) in rows {
                 self.features::<W>(encoding, *score, row);
             }
         }
@@ -355,6 +366,23 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
+    /// `steps` encodings of random observations and random actions, drawn in that order
+    /// step by step.
+    fn random_trajectory(
+        policy: &HierarchicalCpgPolicy,
+        rng: &mut ChaCha8Rng,
+        steps: usize,
+    ) -> (Vec<f64>, Vec<usize>) {
+        let e = policy.encoding_dim();
+        let mut encodings = vec![0.0; steps * e];
+        let mut actions = vec![0; steps];
+        for t in 0..steps {
+            policy.encode(&random_observation(rng), &mut encodings[t * e..(t + 1) * e]);
+            actions[t] = usize::from(rng.random_bool(0.5));
+        }
+        (encodings, actions)
+    }
+
     fn random_observation(rng: &mut ChaCha8Rng) -> CpgObservation {
         CpgObservation {
             lambda: rng.random_range(0.0..std::f64::consts::TAU),
@@ -372,15 +400,7 @@ mod tests {
         let theta: Vec<f64> = (0..62).map(|_| rng.random_range(-2.0..2.0)).collect();
         let steps = 40;
         let e = policy.encoding_dim();
-        let mut encodings = vec![0.0; steps * e];
-        let mut actions = vec![0; steps];
-        for t in 0..steps {
-            policy.encode(
-                &random_observation(&mut rng),
-                &mut encodings[t * e..(t + 1) * e],
-            );
-            actions[t] = usize::from(rng.random_bool(0.5));
-        }
+        let (encodings, actions) = random_trajectory(&policy, &mut rng, steps);
         let blocks: Vec<Range<usize>> = (1..=5)
             .map(|n| policy.tree().layer_range(n))
             .chain(std::iter::once(3..11))
@@ -435,13 +455,7 @@ mod tests {
         let mut ancestors = [0.0; PARAMETERS];
         tree.ancestor_products(theta, &mut ancestors);
         let coefficients = policy.coefficients(theta);
-        let mut below = [1.0; LEAVES];
-        for layer in n + 1..=tree.height() {
-            let base = tree.parameter_index(layer, 1);
-            for (l, w) in below.iter_mut().enumerate() {
-                *w *= theta[base + (l >> (tree.height() - layer))];
-            }
-        }
+        let below = policy.below(theta, n);
         let layer = tree.layer_range(n);
         let (m, e) = (layer.len(), 1 + LEAVES);
         let width = LEAVES / m;
@@ -477,17 +491,9 @@ mod tests {
         for (case, steps) in [0, 1, 3, 4, 5, 8, 11, 64, 67, 131].into_iter().enumerate() {
             let spread = if case % 2 == 0 { 2.0 } else { 40.0 };
             let theta: Vec<f64> = (0..62).map(|_| rng.random_range(-spread..spread)).collect();
-            let mut encodings = vec![0.0; steps * e];
-            let mut actions = vec![0; steps];
-            for t in 0..steps {
-                policy.encode(
-                    &random_observation(&mut rng),
-                    &mut encodings[t * e..(t + 1) * e],
-                );
-                if t % 5 == 2 {
-                    encodings[t * e + 1 + t % LEAVES] = -0.0;
-                }
-                actions[t] = usize::from(rng.random_bool(0.5));
+            let (mut encodings, actions) = random_trajectory(&policy, &mut rng, steps);
+            for t in (2..steps).step_by(5) {
+                encodings[t * e + 1 + t % LEAVES] = -0.0;
             }
             for n in 1..=5 {
                 let block = policy.tree().layer_range(n);
