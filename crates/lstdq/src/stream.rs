@@ -6,7 +6,7 @@
 //! trajectory once more, and the bound needs a square root per step. The screen here replaces
 //! them on the common path with a conservative test computed while the columns are written:
 //!
-//! - rho_t and g_t are finite and >= 0 (the same test as the exact check);
+//! - rho_t >= 0 and g_t >= 0, a comparison that NaN fails (infinite weights are caught below);
 //! - the trace weights c_t are computed by the same recursion as the exact check;
 //! - with the L1 norms n_t = |phi_t|_1 >= |phi_t|_2, the bound
 //!   B_t = gamma lambda rho_t B_{t-1} + c_t n_t dominates the exact check's bound, and with
@@ -15,7 +15,11 @@
 //! - the last column phi_T (and rho_T) are checked for finiteness, since no step's norm reads them.
 //!
 //! A non-finite feature or reward makes S or R NaN or infinite (c_t n_t is NaN for c_t = 0 and an
-//! infinite n_t), and NaN or infinity, once in c, B or S, stays there. So the screen passes only
+//! infinite n_t), and NaN or infinity, once in c, B or S, stays there. An infinite rho_t or g_t
+//! makes c_t infinite, or NaN where it meets a zero (inf 0), under either restart convention;
+//! with all weights >= 0 a non-finite c stays non-finite at every later step, so the final
+//! trace weight fails `is_finite`, and B_t, fed c_t n_t, carries it into S as well. The exact
+//! check's `is_finite` per weight is therefore not repeated per step here. So the screen passes only
 //! if every value is valid and the screened total is below [`SCREEN_LIMIT`], in which case the
 //! exact check passes too: its total is at most the screened one up to rounding, which over any
 //! feasible trajectory length is far inside the factor 1e8 between the limit and the largest
@@ -110,7 +114,8 @@ impl Screen {
     /// One step: `decay` = gamma lambda rho_t, `c` = c_t, `norm` = |phi_t|_1.
     #[inline]
     pub(crate) fn step(&mut self, rho: f64, g: f64, decay: f64, c: f64, norm: f64, reward: f64) {
-        self.weights_valid &= is_valid_weight(rho) & is_valid_weight(g);
+        // NaN fails both comparisons; an infinite weight is caught through c (module docs).
+        self.weights_valid &= (rho >= 0.0) & (g >= 0.0);
         self.bound = decay * self.bound + c * norm;
         self.bound_sum += self.bound;
         self.max_norm = self.max_norm.max(norm);
@@ -127,7 +132,7 @@ impl Screen {
     }
 }
 
-/// rho and g must be finite and >= 0 (the test of the exact check).
+/// rho_T must be finite and >= 0 (the test of the exact check; no trace weight reads it).
 #[inline]
 fn is_valid_weight(v: f64) -> bool {
     v.is_finite() & (v >= 0.0)

@@ -155,3 +155,111 @@ fn values_near_overflow_are_decided_by_the_exact_checks() {
         assert_eq!(l.b()[i], s.b()[i] * scale, "b[{i}]");
     }
 }
+
+/// How the screen refuses a bad importance ratio or start weight: it tests each rho_t and g_t
+/// for `>= 0` only (NaN fails the comparison), and an infinite one makes the trace weight c_t
+/// infinite or NaN, which the bound carries into the screened total. This checks that
+/// argument for every position, both views, fixed and general dimensions, both restart
+/// conventions, gamma lambda = 0 and all-zero features (where c_t |phi_t|_1 is inf times 0):
+/// the exact check must then name the step, and the builder must be as if the trajectory had
+/// never been offered, to the bit.
+mod bad_weights {
+    use super::*;
+    use lstdq::RestartConvention;
+    use off_nac_tests::seeded_config;
+    use proptest::prelude::*;
+
+    fn bad_value() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            Just(f64::INFINITY),
+            Just(f64::NAN),
+            Just(f64::NEG_INFINITY),
+            Just(-1.0),
+            Just(-1e-300),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(seeded_config(256, 31))]
+
+        #[test]
+        fn a_bad_rho_or_start_weight_at_any_step_is_refused_and_undone(
+            advantage in any::<bool>(),
+            // Up to 8 takes the passes compiled for fixed sizes, 9 and 10 the general one.
+            dim in 2usize..=10,
+            t_len in 1usize..40,
+            position in 0usize..40,
+            in_rho in any::<bool>(),
+            bad in bad_value(),
+            literal in any::<bool>(),
+            lambda in prop_oneof![Just(0.0), 0.0f64..=1.0],
+            zero_features in any::<bool>(),
+            terminal in any::<bool>(),
+            block in 1usize..50,
+            seed in 0u64..1000,
+        ) {
+            let restart = if literal {
+                RestartConvention::Algorithm1Literal
+            } else {
+                RestartConvention::StateRestart
+            };
+            let params = LstdParams::new(0.9, lambda, 1e-3).unwrap().with_restart(restart);
+            let end = if terminal { EpisodeEnd::Terminal } else { EpisodeEnd::Truncated };
+            let step = position % t_len;
+            let builder = || {
+                StatisticsBuilder::new(dim, params)
+                    .unwrap()
+                    .with_block_columns(block)
+                    .unwrap()
+            };
+            let (mut offered, mut never) = (builder(), builder());
+            let (p, m) = (dim / 2, dim - dim / 2);
+            let good_q = random_q(seed, dim, t_len);
+            let good_adv = random_adv(seed, p, m, t_len);
+            let zero = |x: &[f64]| -> Vec<f64> {
+                if zero_features { vec![0.0; x.len()] } else { x.to_vec() }
+            };
+            let (features, psi, adv) = (zero(&good_q.features), zero(&good_adv.psi), zero(&good_adv.adv));
+            let (mut rho, mut g) = if advantage {
+                (good_adv.rho.clone(), good_adv.g.clone())
+            } else {
+                (good_q.rho.clone(), good_q.g.clone())
+            };
+            if in_rho { rho[step] = bad } else { g[step] = bad }
+            let rewards = if advantage { &good_adv.rewards } else { &good_q.rewards };
+            let result = if advantage {
+                let bad_view = AdvantageTrajectory::new(p, &psi, m, &adv, rewards, end)
+                    .with_rho(&rho)
+                    .with_start_weights(&g);
+                let result = offered.add_advantage(&bad_view);
+                let view = AdvantageTrajectory::new(p, &psi, m, &adv, rewards, end)
+                    .with_rho(&good_adv.rho)
+                    .with_start_weights(&good_adv.g);
+                offered.add_advantage(&view).unwrap();
+                never.add_advantage(&view).unwrap();
+                result
+            } else {
+                let bad_view = QTrajectory::new(dim, &features, rewards, end)
+                    .with_rho(&rho)
+                    .with_start_weights(&g);
+                let result = offered.add(&bad_view);
+                let view = QTrajectory::new(dim, &features, rewards, end)
+                    .with_rho(&good_q.rho)
+                    .with_start_weights(&good_q.g);
+                offered.add(&view).unwrap();
+                never.add(&view).unwrap();
+                result
+            };
+            match result {
+                Err(LstdError::InvalidRho { trajectory: 0, step: s, .. }) if in_rho => {
+                    prop_assert_eq!(s, step)
+                }
+                Err(LstdError::InvalidStartWeight { trajectory: 0, step: s, .. }) if !in_rho => {
+                    prop_assert_eq!(s, step)
+                }
+                other => prop_assert!(false, "expected the step {} refused, got {:?}", step, other),
+            }
+            prop_assert_eq!(offered.finish(), never.finish());
+        }
+    }
+}
