@@ -296,7 +296,7 @@ impl StatisticsBuilder {
 
     fn stream_fixed_q<const Q: usize>(&mut self, shaped: ShapedQ<'_>) -> bool {
         match FixedQ::<Q>::new(shaped) {
-            Ok(fixed) => self.stream(&fixed, true),
+            Ok(fixed) => self.stream_fixed(&fixed),
             Err(general) => self.stream(&general, true),
         }
     }
@@ -336,7 +336,7 @@ impl StatisticsBuilder {
         shaped: ShapedAdvantage<'_>,
     ) -> bool {
         match FixedAdvantage::<P, M>::new(shaped) {
-            Ok(fixed) => self.stream(&fixed, true),
+            Ok(fixed) => self.stream_fixed(&fixed),
             Err(general) => self.stream(&general, true),
         }
     }
@@ -399,7 +399,66 @@ impl StatisticsBuilder {
                 spilled = true;
             }
         }
-        if screen && !check.passes(c, source.tail_is_valid()) {
+        let keep = !screen || check.passes(c, source.tail_is_valid());
+        self.settle(keep, committed, spilled, t_len)
+    }
+
+    /// [`Self::stream`] for the views of a dimension fixed at compile time (q <= 8), screen
+    /// included, with the same arithmetic step for step (and so the same statistics to the
+    /// bit). The steps between two block products run in a loop of their own with nothing
+    /// but the step in it: z_{t-1} is kept in a local array instead of being read back from
+    /// the block, and the product is called between the loops, so that the loop's numbers stay
+    /// in registers.
+    fn stream_fixed<S: StreamSource>(&mut self, source: &S) -> bool {
+        const MAX: usize = 16;
+        let q = S::FIXED_DIM.unwrap_or(self.q);
+        debug_assert!(q == self.q && q <= MAX);
+        let gamma = self.params.gamma();
+        let gl = gamma * self.params.lambda();
+        let restart = self.params.restart();
+        let t_len = source.len();
+        let mut committed = self.filled;
+        let mut spilled = false;
+        let mut check = Screen::new();
+        let mut c = 0.0;
+        let mut previous = [0.0; MAX];
+        let mut t = 0;
+        while t < t_len {
+            let start = self.filled;
+            let steps = (self.block_cols - start).min(t_len - t);
+            let z_cols = &mut self.z_block[start * q..(start + steps) * q];
+            let d_cols = &mut self.d_block[start * (q + 1)..(start + steps) * (q + 1)];
+            for (z, d) in z_cols
+                .chunks_exact_mut(q)
+                .zip(d_cols.chunks_exact_mut(q + 1))
+            {
+                let rho = source.rho(t);
+                let g = source.start_weight(t);
+                c = next_trace_weight(restart, t, c, rho, g);
+                let decay = gl * rho;
+                let norm = source.write_step(t, gamma, decay, c, &previous[..q], z, d);
+                previous[..q].copy_from_slice(z);
+                let r = source.reward(t);
+                d[q] = r;
+                check.step(rho, g, decay, c, norm, r);
+                t += 1;
+            }
+            self.filled += steps;
+            if self.filled == self.block_cols {
+                self.spill(committed);
+                committed = 0;
+                spilled = true;
+            }
+        }
+        let keep = check.passes(c, source.tail_is_valid());
+        self.settle(keep, committed, spilled, t_len)
+    }
+
+    /// The end of a pass: keeps the trajectory's statistics, or undoes them (the builder is then
+    /// as before the pass). `committed` columns of the block belong to earlier trajectories;
+    /// `spilled` says whether a block was multiplied during the pass.
+    fn settle(&mut self, keep: bool, committed: usize, spilled: bool, t_len: usize) -> bool {
+        if !keep {
             if spilled {
                 self.a_pending.fill(0.0);
                 self.filled = 0;

@@ -118,8 +118,10 @@ impl Screen {
         self.weights_valid &= (rho >= 0.0) & (g >= 0.0);
         self.bound = decay * self.bound + c * norm;
         self.bound_sum += self.bound;
-        self.max_norm = self.max_norm.max(norm);
-        self.max_rho = self.max_rho.max(rho);
+        // Maxima that may skip a NaN (one comparison each, where `f64::max` also tests for
+        // NaN): a NaN norm makes c_t n_t, and so the bound, NaN; a NaN rho fails above.
+        self.max_norm = if norm > self.max_norm { norm } else { self.max_norm };
+        self.max_rho = if rho > self.max_rho { rho } else { self.max_rho };
         self.reward_sum += reward.abs();
     }
 
