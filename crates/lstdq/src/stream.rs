@@ -118,10 +118,8 @@ impl Screen {
         self.weights_valid &= (rho >= 0.0) & (g >= 0.0);
         self.bound = decay * self.bound + c * norm;
         self.bound_sum += self.bound;
-        // Maxima that may skip a NaN (one comparison each, where `f64::max` also tests for
-        // NaN): a NaN norm makes c_t n_t, and so the bound, NaN; a NaN rho fails above.
-        self.max_norm = if norm > self.max_norm { norm } else { self.max_norm };
-        self.max_rho = if rho > self.max_rho { rho } else { self.max_rho };
+        self.max_norm = larger(self.max_norm, norm);
+        self.max_rho = larger(self.max_rho, rho);
         self.reward_sum += reward.abs();
     }
 
@@ -132,6 +130,14 @@ impl Screen {
         // Written so that NaN fails.
         self.weights_valid && tail_valid && c.is_finite() && total < SCREEN_LIMIT
     }
+}
+
+/// The larger of `a` and `b` in one comparison, `a` when `b` is NaN. (`f64::max` also tests for
+/// NaN; the screen's maxima need not: a NaN norm makes c_t n_t, and so the bound, NaN, and a
+/// NaN rho fails its comparison.)
+#[inline]
+fn larger(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
 }
 
 /// rho_T must be finite and >= 0 (the test of the exact check; no trace weight reads it).
