@@ -130,7 +130,8 @@ impl Statistics {
 /// Each number of a trajectory is read once: the pass that writes the columns also screens the
 /// values (`docs/critics.md`, "One pass over the numbers"). Only a trajectory that fails the
 /// screen is read again, by the exact checks that name its first bad value; it is then undone,
-/// so a refused trajectory leaves the builder unchanged.
+/// so a refused trajectory leaves the builder unchanged (up to the order of summation: columns
+/// it shared a block with are multiplied early when it filled that block).
 ///
 /// The builder keeps its buffers across [`StatisticsBuilder::finish`], so one builder serves
 /// every policy-improvement iteration without allocating.
@@ -146,7 +147,8 @@ pub struct StatisticsBuilder {
     /// The products of blocks multiplied while a trajectory is being added, kept apart until
     /// the trajectory is accepted (zero between trajectories).
     a_pending: Mat<f64>,
-    /// z_{t-1} when the block that held it was multiplied, or zero at a trajectory's start.
+    /// z_{t-1} when the block that held it was multiplied, or zero at a trajectory's start (the
+    /// general pass; the passes for fixed dimensions keep z_{t-1} in a local array).
     carry: Vec<f64>,
     trajectories: usize,
     samples: u64,
@@ -359,9 +361,8 @@ impl StatisticsBuilder {
     /// `screen` is set, screens the values. Returns whether the trajectory was kept; when it was
     /// not, the builder is as before the call.
     fn stream<S: StreamSource>(&mut self, source: &S, screen: bool) -> bool {
-        // A constant in the passes compiled for a fixed dimension.
-        let q = S::FIXED_DIM.unwrap_or(self.q);
-        debug_assert_eq!(q, self.q);
+        // Only the general views come here (`stream_fixed` takes the fixed ones).
+        let q = self.q;
         let gamma = self.params.gamma();
         let gl = gamma * self.params.lambda();
         let restart = self.params.restart();
@@ -593,8 +594,23 @@ mod tests {
         }
     }
 
-    fn builders(q: usize, block: usize) -> (StatisticsBuilder, StatisticsBuilder) {
-        let params = LstdParams::new(0.95, 0.8, 1e-3).unwrap();
+    /// Two builders alike, with lambda = 0.8 (or 0) and the state-restart (or the literal)
+    /// convention.
+    fn builders(
+        q: usize,
+        block: usize,
+        lambda_zero: bool,
+        literal: bool,
+    ) -> (StatisticsBuilder, StatisticsBuilder) {
+        let lambda = if lambda_zero { 0.0 } else { 0.8 };
+        let restart = if literal {
+            crate::RestartConvention::Algorithm1Literal
+        } else {
+            crate::RestartConvention::StateRestart
+        };
+        let params = LstdParams::new(0.95, lambda, 1e-3)
+            .unwrap()
+            .with_restart(restart);
         let make = || {
             StatisticsBuilder::new(q, params)
                 .unwrap()
@@ -628,7 +644,9 @@ mod tests {
 
         /// Three trajectories of off-policy LSTD-Q(lambda), with blocks small enough to span
         /// their boundaries: `add_advantage` (which takes the fixed-size pass for p, m <= 8)
-        /// gives the general pass's statistics to the bit.
+        /// gives the general pass's statistics to the bit. When `refuse` is set, the middle
+        /// trajectory has a NaN reward at a random step: both passes must refuse it and undo
+        /// it alike, whether or not it filled a block.
         #[test]
         fn fixed_advantage_pass_equals_the_general_one_bit_for_bit(
             p in 1usize..=8,
@@ -637,18 +655,25 @@ mod tests {
             lengths in proptest::collection::vec(1usize..60, 3),
             terminal in proptest::collection::vec(any::<bool>(), 3),
             block in 1usize..40,
+            refuse in proptest::option::of(0usize..60),
+            lambda_zero in any::<bool>(),
+            literal in any::<bool>(),
         ) {
-            let (mut fixed, mut general) = builders(p + m, block);
+            let (mut fixed, mut general) = builders(p + m, block, lambda_zero, literal);
             for (k, (&t, &terminal)) in lengths.iter().zip(&terminal).enumerate() {
-                let n = numbers(seed.wrapping_add(k as u64), p, m, t);
+                let mut n = numbers(seed.wrapping_add(k as u64), p, m, t);
+                let bad = k == 1 && refuse.is_some();
+                if let (true, Some(step)) = (k == 1, refuse) {
+                    n.rewards[step % t] = f64::NAN;
+                }
                 let trajectory = AdvantageTrajectory::new(
                     p, &n.state, m, &n.advantage, &n.rewards, end(terminal),
                 )
                 .with_rho(&n.rho[..t])
                 .with_start_weights(&n.g);
-                fixed.add_advantage(&trajectory).unwrap();
+                prop_assert_eq!(fixed.add_advantage(&trajectory).is_err(), bad);
                 let shaped = trajectory.shaped(p + m).unwrap();
-                prop_assert!(general.stream(&shaped, true));
+                prop_assert_eq!(general.stream(&shaped, true), !bad);
             }
             assert_same_bits(&fixed.finish(), &general.finish());
         }
@@ -661,16 +686,23 @@ mod tests {
             lengths in proptest::collection::vec(1usize..60, 3),
             terminal in proptest::collection::vec(any::<bool>(), 3),
             block in 1usize..40,
+            refuse in proptest::option::of(0usize..60),
+            lambda_zero in any::<bool>(),
+            literal in any::<bool>(),
         ) {
-            let (mut fixed, mut general) = builders(q, block);
+            let (mut fixed, mut general) = builders(q, block, lambda_zero, literal);
             for (k, (&t, &terminal)) in lengths.iter().zip(&terminal).enumerate() {
-                let n = numbers(seed.wrapping_add(k as u64), q, 0, t);
+                let mut n = numbers(seed.wrapping_add(k as u64), q, 0, t);
+                let bad = k == 1 && refuse.is_some();
+                if let (true, Some(step)) = (k == 1, refuse) {
+                    n.rewards[step % t] = f64::NAN;
+                }
                 let trajectory = QTrajectory::new(q, &n.state, &n.rewards, end(terminal))
                     .with_rho(&n.rho)
                     .with_start_weights(&n.g);
-                fixed.add(&trajectory).unwrap();
+                prop_assert_eq!(fixed.add(&trajectory).is_err(), bad);
                 let shaped = trajectory.shaped(q).unwrap();
-                prop_assert!(general.stream(&shaped, true));
+                prop_assert_eq!(general.stream(&shaped, true), !bad);
             }
             assert_same_bits(&fixed.finish(), &general.finish());
         }

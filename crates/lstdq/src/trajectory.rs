@@ -327,8 +327,29 @@ fn checked_size(rows: usize, dim: usize, what: &'static str) -> Result<usize, Ls
         .ok_or(LstdError::TooLarge { what, dim })
 }
 
+/// |x|_2 without overflow in the squares: the plain sum where it is finite, else the sum of
+/// the squares scaled by the largest magnitude, so that entries beyond sqrt(f64::MAX) (about
+/// 1.3e154) still give their finite norm. An infinite entry gives infinity and a NaN NaN, as
+/// before. (The exact trace bound multiplies this norm by the trace weight, which may be zero
+/// or tiny; an overflowing square made it infinity or NaN there, and refused a trajectory whose
+/// products are finite and which the screen, with its L1 norms, accepts.)
 fn norm(x: &[f64]) -> f64 {
-    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+    let sum: f64 = x.iter().map(|v| v * v).sum();
+    if sum.is_finite() {
+        return sum.sqrt();
+    }
+    let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    if !scale.is_finite() || scale == 0.0 {
+        return sum.sqrt();
+    }
+    scale
+        * x.iter()
+            .map(|v| {
+                let r = v / scale;
+                r * r
+            })
+            .sum::<f64>()
+            .sqrt()
 }
 
 /// rho_t, 1 when no ratios were given (on-policy).

@@ -6,7 +6,8 @@ mod common;
 
 use common::{random_adv, random_q, rel_diff};
 use lstdq::{
-    AdvantageTrajectory, EpisodeEnd, LstdError, LstdParams, QTrajectory, StatisticsBuilder,
+    AdvantageTrajectory, EpisodeEnd, LstdError, LstdParams, QTrajectory, RecursiveLstdq,
+    StatisticsBuilder,
 };
 
 fn params() -> LstdParams {
@@ -156,16 +157,60 @@ fn values_near_overflow_are_decided_by_the_exact_checks() {
     }
 }
 
+/// A feature beyond sqrt(f64::MAX) (about 1.3e154) whose trace weight is zero or tiny: the
+/// products stay finite, so the trajectory is valid. The batch builder's screen (L1 norms)
+/// accepts it, and so must the exact checks, which the recursive critic runs on every
+/// trajectory: their Euclidean norm once squared the entries and overflowed, and refused it.
+/// With a weight of one the trace itself is beyond sqrt(f64::MAX), and both refuse.
+#[test]
+fn features_beyond_the_square_root_of_the_largest_number_are_judged_alike() {
+    let params = params();
+    let features = [1e200, 0.0, 0.0, 0.0];
+    let rewards = [0.5];
+    for rho0 in [0.0, 1e-190] {
+        let rho = [rho0, 1.0];
+        let t = QTrajectory::new(2, &features, &rewards, EpisodeEnd::Truncated).with_rho(&rho);
+        let mut batch = StatisticsBuilder::new(2, params).unwrap();
+        batch.add(&t).unwrap();
+        let stats = batch.finish();
+        assert_eq!(stats.trajectories(), 1);
+        // A = z_0 d_0' with z_0 = rho_0 phi_0 and d_0 = phi_0 (phi_1 = 0): finite.
+        assert_eq!(stats.a()[(0, 0)], rho0 * 1e200 * 1e200);
+        let mut recursive = RecursiveLstdq::new(2, params).unwrap();
+        let added = recursive.add(&t);
+        assert!(
+            !matches!(added, Err(LstdError::TraceOverflow { .. })),
+            "rho_0 = {rho0}: the exact checks refused finite products: {added:?}"
+        );
+    }
+    let rho = [1.0, 1.0];
+    let t = QTrajectory::new(2, &features, &rewards, EpisodeEnd::Truncated).with_rho(&rho);
+    let mut batch = StatisticsBuilder::new(2, params).unwrap();
+    assert!(matches!(
+        batch.add(&t),
+        Err(LstdError::TraceOverflow { step: 0, .. })
+    ));
+    let mut recursive = RecursiveLstdq::new(2, params).unwrap();
+    assert!(matches!(
+        recursive.add(&t),
+        Err(LstdError::TraceOverflow { step: 0, .. })
+    ));
+}
+
 /// How the screen refuses a bad importance ratio or start weight: it tests each rho_t and g_t
 /// for `>= 0` only (NaN fails the comparison), and an infinite one makes the trace weight c_t
-/// infinite or NaN, which the bound carries into the screened total. This checks that
-/// argument for every position, both views, fixed and general dimensions, both restart
-/// conventions, gamma lambda = 0 and all-zero features (where c_t |phi_t|_1 is inf times 0):
-/// the exact check must then name the step, and the builder must be as if the trajectory had
-/// never been offered, to the bit.
+/// infinite or NaN for good, which the screened total and the last c_t's `is_finite` catch.
+/// This checks that argument at every position (rho_T of a Q-trajectory included), for both
+/// views, at fixed dimensions (up to 8) and general ones (9 and 10, either part of an
+/// advantage trajectory), under both restart conventions, with gamma lambda = 0, with all-zero
+/// features (where c_t |phi_t|_1 is infinity times 0) and with a zero weight next to the bad one
+/// (where c_t is infinity times 0). The exact check must name the step. The builder, which may
+/// already hold a trajectory, must end as if the bad one had never been offered: to the bit
+/// when the bad one multiplied no block, else up to the order of summation (1e-13 relative,
+/// as in `a_refused_advantage_trajectory_is_undone`).
 mod bad_weights {
     use super::*;
-    use lstdq::RestartConvention;
+    use lstdq::{RestartConvention, Statistics};
     use off_nac_tests::seeded_config;
     use proptest::prelude::*;
 
@@ -179,23 +224,35 @@ mod bad_weights {
         ]
     }
 
+    /// A and b entry by entry, column-major, then b.
+    fn numbers(s: &Statistics) -> Vec<f64> {
+        let q = s.dim();
+        (0..q)
+            .flat_map(|j| (0..q).map(move |i| (i, j)))
+            .map(|(i, j)| s.a()[(i, j)])
+            .chain(s.b().iter().copied())
+            .collect()
+    }
+
     proptest! {
-        #![proptest_config(seeded_config(256, 31))]
+        #![proptest_config(seeded_config(512, 31))]
 
         #[test]
         fn a_bad_rho_or_start_weight_at_any_step_is_refused_and_undone(
             advantage in any::<bool>(),
-            // Up to 8 takes the passes compiled for fixed sizes, 9 and 10 the general one.
-            dim in 2usize..=10,
+            // q for a Q-trajectory; p and m (each up to 10) for an advantage trajectory.
+            dims in (1usize..=10, 1usize..=10),
             t_len in 1usize..40,
-            position in 0usize..40,
+            position in 0usize..=40,
             in_rho in any::<bool>(),
             bad in bad_value(),
+            zero_next_to_it in any::<bool>(),
             literal in any::<bool>(),
             lambda in prop_oneof![Just(0.0), 0.0f64..=1.0],
             zero_features in any::<bool>(),
             terminal in any::<bool>(),
             block in 1usize..50,
+            prior_len in 0usize..40,
             seed in 0u64..1000,
         ) {
             let restart = if literal {
@@ -205,7 +262,11 @@ mod bad_weights {
             };
             let params = LstdParams::new(0.9, lambda, 1e-3).unwrap().with_restart(restart);
             let end = if terminal { EpisodeEnd::Terminal } else { EpisodeEnd::Truncated };
-            let step = position % t_len;
+            let (p, m) = dims;
+            let dim = if advantage { p + m } else { p };
+            // A Q-trajectory's rho has T + 1 entries (rho_T weighs the last difference).
+            let steps_with_rho = if advantage { t_len } else { t_len + 1 };
+            let step = if in_rho { position % steps_with_rho } else { position % t_len };
             let builder = || {
                 StatisticsBuilder::new(dim, params)
                     .unwrap()
@@ -213,7 +274,6 @@ mod bad_weights {
                     .unwrap()
             };
             let (mut offered, mut never) = (builder(), builder());
-            let (p, m) = (dim / 2, dim - dim / 2);
             let good_q = random_q(seed, dim, t_len);
             let good_adv = random_adv(seed, p, m, t_len);
             let zero = |x: &[f64]| -> Vec<f64> {
@@ -225,7 +285,38 @@ mod bad_weights {
             } else {
                 (good_q.rho.clone(), good_q.g.clone())
             };
-            if in_rho { rho[step] = bad } else { g[step] = bad }
+            if in_rho {
+                rho[step] = bad;
+                if zero_next_to_it && step < t_len {
+                    // c_{t-1} + g_t = 0 (or rho_{t-1} c_{t-2} + g_{t-1} = 0), so that an
+                    // infinite rho_t meets a zero.
+                    g[step] = 0.0;
+                    if step > 0 {
+                        rho[step - 1] = 0.0;
+                        g[step - 1] = 0.0;
+                    }
+                }
+            } else {
+                g[step] = bad;
+                if zero_next_to_it {
+                    rho[step] = 0.0;
+                }
+            }
+            let prior = random_q(seed + 1, dim, prior_len.max(1));
+            let prior_adv = random_adv(seed + 1, p, m, prior_len.max(1));
+            if prior_len > 0 {
+                if advantage {
+                    let view = AdvantageTrajectory::new(p, &prior_adv.psi, m, &prior_adv.adv, &prior_adv.rewards, end)
+                        .with_rho(&prior_adv.rho);
+                    offered.add_advantage(&view).unwrap();
+                    never.add_advantage(&view).unwrap();
+                } else {
+                    let view = QTrajectory::new(dim, &prior.features, &prior.rewards, end)
+                        .with_rho(&prior.rho);
+                    offered.add(&view).unwrap();
+                    never.add(&view).unwrap();
+                }
+            }
             let rewards = if advantage { &good_adv.rewards } else { &good_q.rewards };
             let result = if advantage {
                 let bad_view = AdvantageTrajectory::new(p, &psi, m, &adv, rewards, end)
@@ -251,15 +342,30 @@ mod bad_weights {
                 result
             };
             match result {
-                Err(LstdError::InvalidRho { trajectory: 0, step: s, .. }) if in_rho => {
-                    prop_assert_eq!(s, step)
+                Err(LstdError::InvalidRho { trajectory, step: s, .. }) if in_rho => {
+                    prop_assert_eq!(s, step);
+                    prop_assert_eq!(trajectory, usize::from(prior_len > 0));
                 }
-                Err(LstdError::InvalidStartWeight { trajectory: 0, step: s, .. }) if !in_rho => {
-                    prop_assert_eq!(s, step)
+                Err(LstdError::InvalidStartWeight { trajectory, step: s, .. }) if !in_rho => {
+                    prop_assert_eq!(s, step);
+                    prop_assert_eq!(trajectory, usize::from(prior_len > 0));
                 }
                 other => prop_assert!(false, "expected the step {} refused, got {:?}", step, other),
             }
-            prop_assert_eq!(offered.finish(), never.finish());
+            let (o, n) = (offered.finish(), never.finish());
+            prop_assert_eq!(o.trajectories(), n.trajectories());
+            prop_assert_eq!(o.samples(), n.samples());
+            let (o, n) = (numbers(&o), numbers(&n));
+            // The columns the prior trajectory left in a partly filled block are multiplied
+            // early when the bad one fills that block; otherwise nothing differs.
+            let left = prior_len % block;
+            if left == 0 || left + t_len < block {
+                let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(bits(&o), bits(&n));
+            } else {
+                let diff = rel_diff(&o, &n);
+                prop_assert!(diff < 1e-13, "relative difference {:e}", diff);
+            }
         }
     }
 }
