@@ -132,9 +132,10 @@ impl Screen {
     }
 }
 
-/// The larger of `a` and `b` in one comparison, `a` when `b` is NaN. (`f64::max` also tests for
-/// NaN; the screen's maxima need not: a NaN norm makes c_t n_t, and so the bound, NaN, and a
-/// NaN rho fails its comparison.)
+/// The larger of `a` and `b` in one comparison, `a` when `b` is NaN: for the screen's running
+/// maxima, which start at 0 and so are never NaN, the same as `f64::max`, whose code also
+/// handles a NaN `a`. (That a NaN is skipped is safe: a NaN norm makes c_t n_t, and so the
+/// bound, NaN, and a NaN rho fails its comparison.)
 #[inline]
 fn larger(a: f64, b: f64) -> f64 {
     if b > a { b } else { a }
