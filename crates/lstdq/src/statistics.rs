@@ -542,7 +542,8 @@ fn multiply_block(
 #[cfg(test)]
 mod tests {
     //! The passes compiled for fixed dimensions (`crate::fixed`) against the general pass: the
-    //! same statistics to the bit, over random trajectories of every dimension they cover.
+    //! same statistics to the bit, over random trajectories of every dimension they cover
+    //! (96 cases each from the fixed seed 17, so that every run checks the same cases).
 
     use super::*;
     use crate::EpisodeEnd;
@@ -640,7 +641,7 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(96))]
+        #![proptest_config(off_nac_tests::seeded_config(96, 17))]
 
         /// Three trajectories of off-policy LSTD-Q(lambda), with blocks small enough to span
         /// their boundaries: `add_advantage` (which takes the fixed-size pass for p, m <= 8)
