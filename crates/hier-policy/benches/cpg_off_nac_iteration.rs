@@ -94,6 +94,9 @@ fn learner<P: Policy<Observation = CpgObservation> + Clone>(
 }
 
 fn report<P: Policy>(name: &str, learner: &mut OffNac<P>, block: std::ops::Range<usize>) {
+    // One iteration first, untimed: it allocates the builder and the buffers and touches
+    // their pages, which the steady state that criterion measures does not pay.
+    learner.natural_gradient(block.clone()).unwrap();
     let (mut recompute, mut critic) = (Duration::ZERO, Duration::ZERO);
     for _ in 0..10 {
         let g = learner.natural_gradient(block.clone()).unwrap();
@@ -101,7 +104,7 @@ fn report<P: Policy>(name: &str, learner: &mut OffNac<P>, block: std::ops::Range
         critic += g.critic_time;
     }
     println!(
-        "{name}: recompute {:.2} ms, critic {:.2} ms per iteration (mean of 10)",
+        "{name}: recompute {:.2} ms, critic {:.2} ms per iteration (mean of 10 after one untimed)",
         recompute.as_secs_f64() * 100.0,
         critic.as_secs_f64() * 100.0
     );
