@@ -6,7 +6,7 @@ use faer::{Accum, Mat, MatRef, Par};
 use crate::fixed::{FixedAdvantage, FixedQ};
 use crate::stream::{Screen, ShapedAdvantage, ShapedQ, StreamSource};
 use crate::trace::{check_trace_bound, next_trace_weight};
-use crate::{AdvantageTrajectory, LstdError, LstdParams, QTrajectory};
+use crate::{AdvantageTrajectory, LstdError, LstdParams, QTrajectory, RestartConvention};
 
 /// The sums A = sum_k A^k and b = sum_k b^k over trajectories (Algorithm 1, line 13, without
 /// the regulariser: delta I is added to a copy when solving, never to the stored A).
@@ -363,21 +363,10 @@ impl StatisticsBuilder {
     fn stream<S: StreamSource>(&mut self, source: &S, screen: bool) -> bool {
         // Only the general views come here (`stream_fixed` takes the fixed ones).
         let q = self.q;
-        let gamma = self.params.gamma();
-        let gl = gamma * self.params.lambda();
-        let restart = self.params.restart();
         let t_len = source.len();
-        // The columns before `committed` belong to trajectories already accepted.
-        let mut committed = self.filled;
-        let mut spilled = false;
-        let mut check = Screen::new();
-        let mut c = 0.0;
+        let mut pass = Pass::new(&self.params, self.filled);
         self.carry.fill(0.0);
         for t in 0..t_len {
-            let rho = source.rho(t);
-            let g = source.start_weight(t);
-            c = next_trace_weight(restart, t, c, rho, g);
-            let decay = gl * rho;
             let j = self.filled;
             let (before, from_j) = self.z_block.split_at_mut(j * q);
             let previous: &[f64] = if j == 0 || t == 0 {
@@ -387,21 +376,16 @@ impl StatisticsBuilder {
             };
             let z = &mut from_j[..q];
             let d = &mut self.d_block[j * (q + 1)..(j + 1) * (q + 1)];
-            let norm = source.write_step(t, gamma, decay, c, previous, z, d);
-            let r = source.reward(t);
-            d[q] = r;
-            check.step(rho, g, decay, c, norm, r);
+            pass.step(source, t, previous, z, d);
             self.filled += 1;
             if self.filled == self.block_cols {
                 let last = (self.filled - 1) * q;
                 self.carry.copy_from_slice(&self.z_block[last..last + q]);
-                self.spill(committed);
-                committed = 0;
-                spilled = true;
+                pass.spill(self);
             }
         }
-        let keep = !screen || check.passes(c, source.tail_is_valid());
-        self.settle(keep, committed, spilled, t_len)
+        let keep = !screen || pass.check.passes(pass.c, source.tail_is_valid());
+        self.settle(keep, pass.committed, pass.spilled, t_len)
     }
 
     /// [`Self::stream`] for the views of a dimension fixed at compile time (q <= 8), screen
@@ -414,14 +398,8 @@ impl StatisticsBuilder {
         const MAX: usize = 16;
         let q = S::FIXED_DIM.unwrap_or(self.q);
         debug_assert!(q == self.q && q <= MAX);
-        let gamma = self.params.gamma();
-        let gl = gamma * self.params.lambda();
-        let restart = self.params.restart();
         let t_len = source.len();
-        let mut committed = self.filled;
-        let mut spilled = false;
-        let mut check = Screen::new();
-        let mut c = 0.0;
+        let mut pass = Pass::new(&self.params, self.filled);
         let mut previous = [0.0; MAX];
         let mut t = 0;
         while t < t_len {
@@ -433,26 +411,17 @@ impl StatisticsBuilder {
                 .chunks_exact_mut(q)
                 .zip(d_cols.chunks_exact_mut(q + 1))
             {
-                let rho = source.rho(t);
-                let g = source.start_weight(t);
-                c = next_trace_weight(restart, t, c, rho, g);
-                let decay = gl * rho;
-                let norm = source.write_step(t, gamma, decay, c, &previous[..q], z, d);
+                pass.step(source, t, &previous[..q], z, d);
                 previous[..q].copy_from_slice(z);
-                let r = source.reward(t);
-                d[q] = r;
-                check.step(rho, g, decay, c, norm, r);
                 t += 1;
             }
             self.filled += steps;
             if self.filled == self.block_cols {
-                self.spill(committed);
-                committed = 0;
-                spilled = true;
+                pass.spill(self);
             }
         }
-        let keep = check.passes(c, source.tail_is_valid());
-        self.settle(keep, committed, spilled, t_len)
+        let keep = pass.check.passes(pass.c, source.tail_is_valid());
+        self.settle(keep, pass.committed, pass.spilled, t_len)
     }
 
     /// The end of a pass: keeps the trajectory's statistics, or undoes them (the builder is then
@@ -514,6 +483,62 @@ impl StatisticsBuilder {
             );
             self.filled = 0;
         }
+    }
+}
+
+/// What one pass over a trajectory carries from step to step: the constants of the recursion,
+/// the trace weight c_t, the screen, and which columns of the block belong to trajectories
+/// already accepted (`committed`, before any product during this pass).
+struct Pass {
+    gamma: f64,
+    gamma_lambda: f64,
+    restart: RestartConvention,
+    c: f64,
+    check: Screen,
+    committed: usize,
+    spilled: bool,
+}
+
+impl Pass {
+    fn new(params: &LstdParams, filled: usize) -> Self {
+        Self {
+            gamma: params.gamma(),
+            gamma_lambda: params.gamma() * params.lambda(),
+            restart: params.restart(),
+            c: 0.0,
+            check: Screen::new(),
+            committed: filled,
+            spilled: false,
+        }
+    }
+
+    /// Step t: the trace weight c_t (Algorithm 1's recursion), z_t into `z` from `previous`
+    /// = z_{t-1}, the difference and r_{t+1} into `d`, and the screen.
+    #[inline(always)]
+    fn step<S: StreamSource>(
+        &mut self,
+        source: &S,
+        t: usize,
+        previous: &[f64],
+        z: &mut [f64],
+        d: &mut [f64],
+    ) {
+        let rho = source.rho(t);
+        let g = source.start_weight(t);
+        self.c = next_trace_weight(self.restart, t, self.c, rho, g);
+        let decay = self.gamma_lambda * rho;
+        let norm = source.write_step(t, self.gamma, decay, self.c, previous, z, d);
+        let r = source.reward(t);
+        d[z.len()] = r;
+        self.check.step(rho, g, decay, self.c, norm, r);
+    }
+
+    /// Multiplies the full block (`builder.filled` columns): the committed ones into the
+    /// statistics, the rest into the pending product.
+    fn spill(&mut self, builder: &mut StatisticsBuilder) {
+        builder.spill(self.committed);
+        self.committed = 0;
+        self.spilled = true;
     }
 }
 
