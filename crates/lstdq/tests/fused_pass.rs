@@ -10,6 +10,16 @@ use lstdq::{
     StatisticsBuilder,
 };
 
+/// A entry by entry, column-major, then b.
+fn numbers(s: &lstdq::Statistics) -> Vec<f64> {
+    let q = s.dim();
+    (0..q)
+        .flat_map(|j| (0..q).map(move |i| (i, j)))
+        .map(|(i, j)| s.a()[(i, j)])
+        .chain(s.b().iter().copied())
+        .collect()
+}
+
 fn params() -> LstdParams {
     LstdParams::new(0.95, 0.8, 1e-3).unwrap()
 }
@@ -116,15 +126,7 @@ fn a_refused_advantage_trajectory_is_undone() {
     let (o, n) = (offered.finish(), never.finish());
     assert_eq!(o.trajectories(), 2);
     assert_eq!(o.samples(), n.samples());
-    let flat = |s: &lstdq::Statistics| -> Vec<f64> {
-        let q = s.dim();
-        (0..q)
-            .flat_map(|j| (0..q).map(move |i| (i, j)))
-            .map(|(i, j)| s.a()[(i, j)])
-            .chain(s.b().iter().copied())
-            .collect()
-    };
-    let diff = rel_diff(&flat(&o), &flat(&n));
+    let diff = rel_diff(&numbers(&o), &numbers(&n));
     assert!(diff < 1e-13, "relative difference {diff:e}");
 }
 
@@ -210,7 +212,7 @@ fn features_beyond_the_square_root_of_the_largest_number_are_judged_alike() {
 /// as in `a_refused_advantage_trajectory_is_undone`).
 mod bad_weights {
     use super::*;
-    use lstdq::{RestartConvention, Statistics};
+    use lstdq::RestartConvention;
     use off_nac_tests::seeded_config;
     use proptest::prelude::*;
 
@@ -222,16 +224,6 @@ mod bad_weights {
             Just(-1.0),
             Just(-1e-300),
         ]
-    }
-
-    /// A and b entry by entry, column-major, then b.
-    fn numbers(s: &Statistics) -> Vec<f64> {
-        let q = s.dim();
-        (0..q)
-            .flat_map(|j| (0..q).map(move |i| (i, j)))
-            .map(|(i, j)| s.a()[(i, j)])
-            .chain(s.b().iter().copied())
-            .collect()
     }
 
     proptest! {
