@@ -327,29 +327,33 @@ fn checked_size(rows: usize, dim: usize, what: &'static str) -> Result<usize, Ls
         .ok_or(LstdError::TooLarge { what, dim })
 }
 
-/// |x|_2 without overflow in the squares: the plain sum where it is finite, else the sum of
-/// the squares scaled by the largest magnitude, so that entries beyond sqrt(f64::MAX) (about
-/// 1.3e154) still give their finite norm. An infinite entry gives infinity and a NaN NaN, as
-/// before. (The exact trace bound multiplies this norm by the trace weight, which may be zero
-/// or tiny; an overflowing square made it infinity or NaN there, and refused a trajectory whose
-/// products are finite and which the screen, with its L1 norms, accepts.)
+/// |x|_2 without overflow in the squares: the plain sum where it is finite, else faer's
+/// scaled norm, so that entries beyond sqrt(f64::MAX) (about 1.3e154) still give their finite
+/// norm. An infinite entry gives infinity and a NaN NaN, as before. (The exact trace bound
+/// multiplies this norm by the trace weight, which may be zero or tiny; an overflowing square
+/// made it infinity or NaN there, and refused a trajectory whose products are finite and which
+/// the screen, with its L1 norms, accepts.)
 fn norm(x: &[f64]) -> f64 {
     let sum: f64 = x.iter().map(|v| v * v).sum();
     if sum.is_finite() {
-        return sum.sqrt();
+        sum.sqrt()
+    } else {
+        faer::ColRef::from_slice(x).norm_l2()
     }
-    let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    if !scale.is_finite() || scale == 0.0 {
-        return sum.sqrt();
+}
+
+#[cfg(test)]
+mod norm_tests {
+    /// The overflow fallback: huge entries give their norm, infinity and NaN stay what they are.
+    #[test]
+    fn huge_infinite_and_nan_entries() {
+        assert_eq!(super::norm(&[1e200, 0.0]), 1e200);
+        let two = super::norm(&[1e200, 1e200]);
+        assert!((two / (1e200 * 2f64.sqrt()) - 1.0).abs() < 1e-15, "{two:e}");
+        assert_eq!(super::norm(&[f64::INFINITY, 1.0]), f64::INFINITY);
+        assert!(super::norm(&[f64::NAN, 1e200]).is_nan());
+        assert!(super::norm(&[1e200, f64::NAN]).is_nan());
     }
-    scale
-        * x.iter()
-            .map(|v| {
-                let r = v / scale;
-                r * r
-            })
-            .sum::<f64>()
-            .sqrt()
 }
 
 /// rho_t, 1 when no ratios were given (on-policy).

@@ -294,15 +294,15 @@ mod bad_weights {
                     rho[step] = 0.0;
                 }
             }
-            let prior = random_q(seed + 1, dim, prior_len.max(1));
-            let prior_adv = random_adv(seed + 1, p, m, prior_len.max(1));
             if prior_len > 0 {
                 if advantage {
+                    let prior_adv = random_adv(seed + 1, p, m, prior_len);
                     let view = AdvantageTrajectory::new(p, &prior_adv.psi, m, &prior_adv.adv, &prior_adv.rewards, end)
                         .with_rho(&prior_adv.rho);
                     offered.add_advantage(&view).unwrap();
                     never.add_advantage(&view).unwrap();
                 } else {
+                    let prior = random_q(seed + 1, dim, prior_len);
                     let view = QTrajectory::new(dim, &prior.features, &prior.rewards, end)
                         .with_rho(&prior.rho);
                     offered.add(&view).unwrap();
