@@ -342,20 +342,6 @@ fn norm(x: &[f64]) -> f64 {
     }
 }
 
-#[cfg(test)]
-mod norm_tests {
-    /// The overflow fallback: huge entries give their norm, infinity and NaN stay what they are.
-    #[test]
-    fn huge_infinite_and_nan_entries() {
-        assert_eq!(super::norm(&[1e200, 0.0]), 1e200);
-        let two = super::norm(&[1e200, 1e200]);
-        assert!((two / (1e200 * 2f64.sqrt()) - 1.0).abs() < 1e-15, "{two:e}");
-        assert_eq!(super::norm(&[f64::INFINITY, 1.0]), f64::INFINITY);
-        assert!(super::norm(&[f64::NAN, 1e200]).is_nan());
-        assert!(super::norm(&[1e200, f64::NAN]).is_nan());
-    }
-}
-
 /// rho_t, 1 when no ratios were given (on-policy).
 pub(crate) fn rho_at(rho: Option<&[f64]>, t: usize) -> f64 {
     rho.map_or(1.0, |r| r[t])
@@ -444,5 +430,19 @@ impl SampleSource for ValidAdvantage<'_> {
         let s = &self.0.state_features[t * p..(t + 1) * p];
         let a = &self.0.advantage_features[t * m..(t + 1) * m];
         (norm(s).powi(2) + norm(a).powi(2)).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod norm_tests {
+    /// The overflow fallback: huge entries give their norm, infinity and NaN stay what they are.
+    #[test]
+    fn huge_infinite_and_nan_entries() {
+        assert_eq!(super::norm(&[1e200, 0.0]), 1e200);
+        let two = super::norm(&[1e200, 1e200]);
+        assert!((two / (1e200 * 2f64.sqrt()) - 1.0).abs() < 1e-15, "{two:e}");
+        assert_eq!(super::norm(&[f64::INFINITY, 1.0]), f64::INFINITY);
+        assert!(super::norm(&[f64::NAN, 1e200]).is_nan());
+        assert!(super::norm(&[1e200, f64::NAN]).is_nan());
     }
 }
