@@ -384,8 +384,8 @@ impl StatisticsBuilder {
                 pass.spill(self);
             }
         }
-        let keep = !screen || pass.check.passes(pass.c, source.tail_is_valid());
-        self.settle(keep, pass.committed, pass.spilled, t_len)
+        let keep = !screen || pass.passes(source);
+        self.settle(&pass, keep, t_len)
     }
 
     /// [`Self::stream`] for the views of a dimension fixed at compile time (q <= 8), screen
@@ -420,24 +420,23 @@ impl StatisticsBuilder {
                 pass.spill(self);
             }
         }
-        let keep = pass.check.passes(pass.c, source.tail_is_valid());
-        self.settle(keep, pass.committed, pass.spilled, t_len)
+        let keep = pass.passes(source);
+        self.settle(&pass, keep, t_len)
     }
 
-    /// The end of a pass: keeps the trajectory's statistics, or undoes them (the builder is then
-    /// as before the pass). `committed` columns of the block belong to earlier trajectories;
-    /// `spilled` says whether a block was multiplied during the pass.
-    fn settle(&mut self, keep: bool, committed: usize, spilled: bool, t_len: usize) -> bool {
+    /// The end of a `pass` over a trajectory of `t_len` steps: keeps its statistics, or undoes
+    /// them (the builder is then as before the pass).
+    fn settle(&mut self, pass: &Pass, keep: bool, t_len: usize) -> bool {
         if !keep {
-            if spilled {
+            if pass.spilled {
                 self.a_pending.fill(0.0);
                 self.filled = 0;
             } else {
-                self.filled = committed;
+                self.filled = pass.committed;
             }
             return false;
         }
-        if spilled {
+        if pass.spilled {
             self.a_aug += &self.a_pending;
             self.a_pending.fill(0.0);
         }
@@ -531,6 +530,11 @@ impl Pass {
         let r = source.reward(t);
         d[z.len()] = r;
         self.check.step(rho, g, decay, self.c, norm, r);
+    }
+
+    /// Whether the screen passes the trajectory `source` (its last column included).
+    fn passes<S: StreamSource>(&self, source: &S) -> bool {
+        self.check.passes(self.c, source.tail_is_valid())
     }
 
     /// Multiplies the full block (`builder.filled` columns): the committed ones into the
@@ -688,8 +692,9 @@ mod tests {
             let (mut fixed, mut general) = builders(p + m, block, lambda_zero, literal);
             for (k, (&t, &terminal)) in lengths.iter().zip(&terminal).enumerate() {
                 let mut n = numbers(seed.wrapping_add(k as u64), p, m, t);
-                let bad = k == 1 && refuse.is_some();
-                if let (true, Some(step)) = (k == 1, refuse) {
+                let bad_step = refuse.filter(|_| k == 1);
+                let bad = bad_step.is_some();
+                if let Some(step) = bad_step {
                     n.rewards[step % t] = f64::NAN;
                 }
                 let trajectory = AdvantageTrajectory::new(
@@ -719,8 +724,9 @@ mod tests {
             let (mut fixed, mut general) = builders(q, block, lambda_zero, literal);
             for (k, (&t, &terminal)) in lengths.iter().zip(&terminal).enumerate() {
                 let mut n = numbers(seed.wrapping_add(k as u64), q, 0, t);
-                let bad = k == 1 && refuse.is_some();
-                if let (true, Some(step)) = (k == 1, refuse) {
+                let bad_step = refuse.filter(|_| k == 1);
+                let bad = bad_step.is_some();
+                if let Some(step) = bad_step {
                     n.rewards[step % t] = f64::NAN;
                 }
                 let trajectory = QTrajectory::new(q, &n.state, &n.rewards, end(terminal))
