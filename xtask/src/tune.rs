@@ -1208,7 +1208,11 @@ mod tests {
                 ),
                 None => assert_eq!(
                     profile.task.snake.solver_iterations,
-                    if tuned.record.ends_with("-solver1") { 1 } else { 4 },
+                    if tuned.record.ends_with("-solver1") {
+                        1
+                    } else {
+                        4
+                    },
                     "{}: the solver iterations of record {}",
                     method.name(),
                     tuned.record
