@@ -58,7 +58,7 @@ struct Recorded {
 
 /// `count` trajectories of 1 to 25 steps, each under its own behaviour parameters
 /// Xi = theta + U[-spread, spread]^n, with actions drawn from b = pi_Xi.
-fn record<P: Policy<Observation = CpgObservation>>(
+fn record<P: Policy<Observation = CpgObservation, Action = usize>>(
     policy: &P,
     theta: &[f64],
     spread: f64,
@@ -106,7 +106,7 @@ fn record<P: Policy<Observation = CpgObservation>>(
 /// What nac computes: every trajectory stored through `Trajectory::from_recorded` and
 /// `OffNac::push_trajectory`, then `OffNac::natural_gradient(block)`. `Ok((v, eta,
 /// condition))`, or `Err` when the critic refused to solve.
-fn through_nac<P: Policy<Observation = CpgObservation>>(
+fn through_nac<P: Policy<Observation = CpgObservation, Action = usize>>(
     policy: P,
     theta: &[f64],
     block: Range<usize>,
@@ -190,7 +190,7 @@ fn start_weights(collisions: &[bool], window: Option<usize>) -> Vec<f64> {
 /// What the critic computes from the same data, step by step: only the last K trajectories,
 /// rho_t = pi_theta(a_t | s_t) / b(a_t | s_t), the compatible features of `block`, psi(s_T) = 0
 /// after a terminal step, then (A + delta I)^-1 b split into v and eta.
-fn direct<P: Policy<Observation = CpgObservation>>(
+fn direct<P: Policy<Observation = CpgObservation, Action = usize>>(
     policy: &P,
     theta: &[f64],
     block: Range<usize>,
@@ -218,12 +218,12 @@ fn direct<P: Policy<Observation = CpgObservation>>(
                 policy.compatible_features(
                     theta,
                     &encoding,
-                    a,
+                    &a,
                     block.clone(),
                     &mut features[t * m..(t + 1) * m],
                 );
-                let log_pi = policy.log_probability(theta, &encoding, a);
-                let log_b = policy.log_probability(&d.behaviour_theta, &encoding, a);
+                let log_pi = policy.log_probability(theta, &encoding, &a);
+                let log_b = policy.log_probability(&d.behaviour_theta, &encoding, &a);
                 rho[t] = (log_pi - log_b).exp();
             }
         }
@@ -240,7 +240,7 @@ fn direct<P: Policy<Observation = CpgObservation>>(
     Ok((v.to_vec(), eta.to_vec()))
 }
 
-fn agree<P: Policy<Observation = CpgObservation> + Clone>(
+fn agree<P: Policy<Observation = CpgObservation, Action = usize> + Clone>(
     policy: P,
     theta: &[f64],
     block: Range<usize>,

@@ -186,7 +186,7 @@ fn describe(policy: &FlatCpgPolicy, theta: &[f64], t: &Trajectory) -> (usize, f6
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for k in 0..t.len() {
         let p = policy
-            .log_probability(theta, &t.encodings()[k * e..(k + 1) * e], IMPULSE)
+            .log_probability(theta, &t.encodings()[k * e..(k + 1) * e], &IMPULSE)
             .exp();
         lo = lo.min(p);
         hi = hi.max(p);
@@ -271,7 +271,7 @@ fn print_fisher(policy: &FlatCpgPolicy, theta: &[f64], store: &nac::TrajectorySt
     for t in store.iter() {
         for k in 0..t.len() {
             let enc = &t.encodings()[k * e..(k + 1) * e];
-            let p = policy.log_probability(theta, enc, IMPULSE).exp();
+            let p = policy.log_probability(theta, enc, &IMPULSE).exp();
             let w = p * (1.0 - p) * enc[0] * enc[0];
             for i in 0..4 {
                 for j in 0..4 {
@@ -354,7 +354,7 @@ fn learn_with<L>(
 ) -> Res<()>
 where
     L: Learner,
-    L::Policy: Policy<Observation = hier_policy::CpgObservation>,
+    L::Policy: Policy<Observation = hier_policy::CpgObservation, Action = usize>,
 {
     let (mut passes, mut crashes) = (0, 0);
     for l in 0..episodes {

@@ -44,6 +44,7 @@ impl CrankEnvironment {
 
 impl Environment for CrankEnvironment {
     type Observation = CpgObservation;
+    type Action = usize;
     type Error = TaskError;
 
     fn start<R: Rng + ?Sized>(&mut self, _rng: &mut R) -> Result<CpgObservation, TaskError> {
@@ -68,14 +69,16 @@ impl Environment for CrankEnvironment {
 
     fn step<R: Rng + ?Sized>(
         &mut self,
-        action: usize,
+        action: &usize,
         _rng: &mut R,
     ) -> Result<Step<CpgObservation>, TaskError> {
+        let action = *action;
         let out = self.task.step(action)?;
         Ok(Step {
             observation: to_policy_observation(&out.observation),
             reward: out.reward,
             terminal: out.end == Some(EpisodeEnd::Crash),
+            truncated: false,
             info: StepInfo {
                 collision: out.contact,
                 success: out.passed,
@@ -110,7 +113,7 @@ pub fn evaluate<P, R>(
     rng: &mut R,
 ) -> Result<Evaluation, TaskError>
 where
-    P: Policy<Observation = CpgObservation>,
+    P: Policy<Observation = CpgObservation, Action = usize>,
     R: Rng,
 {
     if theta.len() != policy.parameter_dim() {

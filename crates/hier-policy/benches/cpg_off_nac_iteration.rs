@@ -22,7 +22,7 @@ use rand_chacha::ChaCha8Rng;
 const K: usize = 50;
 const T: usize = 3000;
 
-fn learner<P: Policy<Observation = CpgObservation> + Clone>(
+fn learner<P: Policy<Observation = CpgObservation, Action = usize> + Clone>(
     policy: P,
     theta: Vec<f64>,
     par: Par,

@@ -213,6 +213,7 @@ impl FlatCpgPolicy {
 
 impl Policy for FlatCpgPolicy {
     type Observation = CpgObservation;
+    type Action = usize;
 
     fn action_count(&self) -> usize {
         2
@@ -269,7 +270,8 @@ impl Policy for FlatCpgPolicy {
         }
     }
 
-    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
+    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: &usize) -> f64 {
+        let action = *action;
         self.check_lengths(theta, encoding);
         let logit = encoding[0] * dot(theta, &encoding[1..]) - LOGIT_BIAS;
         bernoulli_log_probability(logit, action)
@@ -279,10 +281,11 @@ impl Policy for FlatCpgPolicy {
         &self,
         theta: &[f64],
         encoding: &[f64],
-        action: usize,
+        action: &usize,
         block: Range<usize>,
         features: &mut [f64],
     ) -> f64 {
+        let action = *action;
         self.check_lengths(theta, encoding);
         let cos_phase = encoding[0];
         let logit = cos_phase * dot(theta, &encoding[1..]) - LOGIT_BIAS;
@@ -380,7 +383,7 @@ pub(crate) mod tests {
     use rand_chacha::ChaCha8Rng;
 
     /// Central differences of log pi against the analytic compatible features.
-    pub(crate) fn check_compatible_features<P: Policy>(
+    pub(crate) fn check_compatible_features<P: Policy<Action = usize>>(
         policy: &P,
         theta: &[f64],
         observation: &P::Observation,
@@ -392,15 +395,15 @@ pub(crate) mod tests {
         policy.encode(observation, &mut encoding);
         for action in 0..policy.action_count() {
             let mut analytic = vec![0.0; n];
-            let log_p = policy.compatible_features(theta, &encoding, action, 0..n, &mut analytic);
-            assert!((log_p - policy.log_probability(theta, &encoding, action)).abs() < 1e-12);
+            let log_p = policy.compatible_features(theta, &encoding, &action, 0..n, &mut analytic);
+            assert!((log_p - policy.log_probability(theta, &encoding, &action)).abs() < 1e-12);
             for j in 0..n {
                 let mut plus = theta.to_vec();
                 let mut minus = theta.to_vec();
                 plus[j] += step;
                 minus[j] -= step;
-                let numeric = (policy.log_probability(&plus, &encoding, action)
-                    - policy.log_probability(&minus, &encoding, action))
+                let numeric = (policy.log_probability(&plus, &encoding, &action)
+                    - policy.log_probability(&minus, &encoding, &action))
                     / (2.0 * step);
                 assert!(
                     (numeric - analytic[j]).abs() <= tolerance * (1.0 + numeric.abs()),
@@ -411,7 +414,7 @@ pub(crate) mod tests {
             // A sub-block gives the same entries.
             if n > 2 {
                 let mut part = vec![0.0; n - 2];
-                policy.compatible_features(theta, &encoding, action, 1..n - 1, &mut part);
+                policy.compatible_features(theta, &encoding, &action, 1..n - 1, &mut part);
                 assert_eq!(&part[..], &analytic[1..n - 1]);
             }
         }
@@ -506,7 +509,7 @@ pub(crate) mod tests {
                     let log = policy.compatible_features(
                         &theta,
                         &encodings[t * e..(t + 1) * e],
-                        actions[t],
+                        &actions[t],
                         block.clone(),
                         &mut single,
                     );
@@ -535,8 +538,8 @@ pub(crate) mod tests {
         assert!((policy.impulse_probability(&THETA_AFTER, &observation) - p).abs() < 1e-12);
         let mut encoding = [0.0; 5];
         policy.encode(&observation, &mut encoding);
-        let lp1 = policy.log_probability(&THETA_AFTER, &encoding, IMPULSE);
-        let lp0 = policy.log_probability(&THETA_AFTER, &encoding, NO_IMPULSE);
+        let lp1 = policy.log_probability(&THETA_AFTER, &encoding, &IMPULSE);
+        let lp0 = policy.log_probability(&THETA_AFTER, &encoding, &NO_IMPULSE);
         assert!((lp1.exp() - p).abs() < 1e-12 && (lp0.exp() - (1.0 - p)).abs() < 1e-12);
         let mut f = [0.0; 4];
         policy.value_features(&observation, &mut f);
@@ -550,9 +553,9 @@ pub(crate) mod tests {
         // |Psi^0| in the thousands: p rounds to 0 or 1 but log p stays finite and exact.
         let policy = FlatCpgPolicy::four();
         let encoding = [1.0, 1.0, 0.0, 0.0, 0.0];
-        let lp = policy.log_probability(&[-5000.0, 0.0, 0.0, 0.0], &encoding, IMPULSE);
+        let lp = policy.log_probability(&[-5000.0, 0.0, 0.0, 0.0], &encoding, &IMPULSE);
         assert!((lp - (-5010.0)).abs() < 1e-9);
-        let lp = policy.log_probability(&[5000.0, 0.0, 0.0, 0.0], &encoding, NO_IMPULSE);
+        let lp = policy.log_probability(&[5000.0, 0.0, 0.0, 0.0], &encoding, &NO_IMPULSE);
         assert!((lp - (-4990.0)).abs() < 1e-9);
     }
 

@@ -238,6 +238,7 @@ impl LayerWeights<'_> {
 
 impl Policy for HierarchicalCpgPolicy {
     type Observation = CpgObservation;
+    type Action = usize;
 
     fn action_count(&self) -> usize {
         2
@@ -272,20 +273,20 @@ impl Policy for HierarchicalCpgPolicy {
         features[..LEAVES].copy_from_slice(&leaves);
     }
 
-    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
-        bernoulli_log_probability(Self::logit(&self.coefficients(theta), encoding), action)
+    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: &usize) -> f64 {
+        bernoulli_log_probability(Self::logit(&self.coefficients(theta), encoding), *action)
     }
 
     fn compatible_features(
         &self,
         theta: &[f64],
         encoding: &[f64],
-        action: usize,
+        action: &usize,
         block: Range<usize>,
         features: &mut [f64],
     ) -> f64 {
         let mut log_p = [0.0];
-        self.compatible_features_batch(theta, encoding, &[action], block, features, &mut log_p);
+        self.compatible_features_batch(theta, encoding, &[*action], block, features, &mut log_p);
         log_p[0]
     }
 
@@ -422,7 +423,7 @@ mod tests {
                 let log = policy.compatible_features(
                     &theta,
                     &encodings[t * e..(t + 1) * e],
-                    actions[t],
+                    &actions[t],
                     block.clone(),
                     &mut single,
                 );
@@ -618,8 +619,8 @@ mod tests {
             let mut e = vec![0.0; 33];
             hierarchical.encode(&observation, &mut e);
             for action in 0..2 {
-                let a = hierarchical.log_probability(&theta, &e, action);
-                let b = flat.log_probability(&coefficients, &e, action);
+                let a = hierarchical.log_probability(&theta, &e, &action);
+                let b = flat.log_probability(&coefficients, &e, &action);
                 assert!((a - b).abs() < 1e-10);
             }
             assert!(

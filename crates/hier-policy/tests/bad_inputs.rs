@@ -24,19 +24,19 @@ fn encoding<P: Policy<Observation = CpgObservation>>(p: &P) -> Vec<f64> {
 fn checked_calls_refuse_short_theta_and_foreign_actions() {
     let p = FlatCpgPolicy::four();
     let e = encoding(&p);
-    assert!(p.checked_log_probability(&[0.5; 4], &e, 1).is_ok());
+    assert!(p.checked_log_probability(&[0.5; 4], &e, &1).is_ok());
     for (theta, action) in [(&[0.5, 0.5][..], 1), (&[0.5; 4][..], 7), (&[0.5; 5][..], 0)] {
-        match p.checked_log_probability(theta, &e, action) {
-            Err(NacError::PolicyCall { .. }) => {}
+        match p.checked_log_probability(theta, &e, &action) {
+            Err(NacError::PolicyCall { .. } | NacError::PolicyAction { .. }) => {}
             other => panic!("{theta:?}, {action}: {other:?}"),
         }
     }
     let h = HierarchicalCpgPolicy::new();
     let e = encoding(&h);
     let theta = h.initial_theta([0.5, -0.5]);
-    assert!(h.checked_log_probability(&theta, &e, 0).is_ok());
+    assert!(h.checked_log_probability(&theta, &e, &0).is_ok());
     assert!(matches!(
-        h.checked_log_probability(&theta[..3], &e, 0),
+        h.checked_log_probability(&theta[..3], &e, &0),
         Err(NacError::PolicyCall { .. })
     ));
 }
@@ -47,9 +47,9 @@ fn checked_calls_refuse_short_theta_and_foreign_actions() {
 fn a_foreign_action_has_probability_zero() {
     let p = FlatCpgPolicy::four();
     let e = encoding(&p);
-    assert_eq!(p.log_probability(&[0.5; 4], &e, 7), f64::NEG_INFINITY);
+    assert_eq!(p.log_probability(&[0.5; 4], &e, &7), f64::NEG_INFINITY);
     let total: f64 = (0..2)
-        .map(|a| p.log_probability(&[0.5; 4], &e, a).exp())
+        .map(|a| p.log_probability(&[0.5; 4], &e, &a).exp())
         .sum();
     assert!((total - 1.0).abs() < 1e-12);
 }
@@ -61,7 +61,7 @@ fn a_foreign_action_has_probability_zero() {
 fn the_unchecked_method_does_not_read_a_short_theta() {
     let p = FlatCpgPolicy::four();
     let e = encoding(&p);
-    p.log_probability(&[0.5, 0.5], &e, 1);
+    p.log_probability(&[0.5, 0.5], &e, &1);
 }
 
 #[test]
@@ -119,14 +119,14 @@ proptest! {
         let mut v = vec![0.0; flat.value_dim()];
         flat.value_features(&o, &mut v);
         prop_assert!(v.iter().all(|x| x.is_finite()));
-        if let Ok(l) = flat.checked_log_probability(&theta[..4], &e, action) {
+        if let Ok(l) = flat.checked_log_probability(&theta[..4], &e, &action) {
             prop_assert!(!l.is_nan() && l <= 0.0, "{l}");
         }
         let mut e = vec![0.0; h.encoding_dim()];
         h.encode(&o, &mut e);
         prop_assert!(e.iter().all(|v| v.is_finite()));
         let theta = h.initial_theta([theta[0], theta[1]]);
-        if let Ok(l) = h.checked_log_probability(&theta, &e, action) {
+        if let Ok(l) = h.checked_log_probability(&theta, &e, &action) {
             prop_assert!(!l.is_nan() && l <= 0.0, "{l}");
         }
     }

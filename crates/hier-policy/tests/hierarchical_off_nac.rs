@@ -16,6 +16,7 @@ struct ToyCpg {
 
 impl Environment for ToyCpg {
     type Observation = CpgObservation;
+    type Action = usize;
     type Error = std::convert::Infallible;
     fn start<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<CpgObservation, Self::Error> {
         self.state = CpgObservation {
@@ -30,9 +31,10 @@ impl Environment for ToyCpg {
     }
     fn step<R: Rng + ?Sized>(
         &mut self,
-        action: usize,
+        action: &usize,
         rng: &mut R,
     ) -> Result<Step<CpgObservation>, Self::Error> {
+        let action = *action;
         let bad = action == IMPULSE && self.state.nu < std::f64::consts::PI;
         self.state.lambda += std::f64::consts::TAU / 50.0;
         self.state.d = (self.state.d + rng.random_range(-0.05..0.05)).clamp(0.0, 1.2);
@@ -42,6 +44,7 @@ impl Environment for ToyCpg {
             observation: self.state,
             reward: if bad { -1.0 } else { 0.0 },
             terminal: false,
+            truncated: false,
             info: StepInfo {
                 collision: bad,
                 success: false,

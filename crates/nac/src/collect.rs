@@ -18,11 +18,11 @@ pub(crate) fn collect<P, E, R>(
     episode: usize,
     force_start: bool,
     rng: &mut R,
-    trajectory: &mut Trajectory,
+    trajectory: &mut Trajectory<P::Action>,
 ) -> Result<(), NacError>
 where
     P: Policy,
-    E: Environment<Observation = P::Observation>,
+    E: Environment<Observation = P::Observation, Action = P::Action>,
     R: Rng + ?Sized,
 {
     let (e, p) = (policy.encoding_dim(), policy.value_dim());
@@ -64,11 +64,11 @@ where
         policy.encode(&observation, encoding);
         check_finite(episode, t, "encoding", encoding)?;
         let action = policy.sample(xi, encoding, rng);
-        check_action(episode, t, action, action_count)?;
-        let log_b = policy.log_probability(xi, encoding, action);
-        check_behaviour_log_probability(episode, t, action, log_b)?;
+        check_action(episode, t, &action, action_count)?;
+        let log_b = policy.log_probability(xi, encoding, &action);
+        check_behaviour_log_probability(episode, t, &action, log_b)?;
 
-        let step = env.step(action, rng).map_err(|err| env_error(t, err))?;
+        let step = env.step(&action, rng).map_err(|err| env_error(t, err))?;
         if !step.reward.is_finite() {
             return Err(NacError::NonFiniteReward {
                 episode,
@@ -95,6 +95,9 @@ where
             "value features",
             &trajectory.value_features[next..],
         )?;
+        if step.truncated {
+            break;
+        }
         observation = step.observation;
     }
     let len = trajectory.rewards.len();

@@ -28,6 +28,11 @@ pub struct Step<O> {
     /// True when s_{t+1} is a terminal state s_E: the episode ends here, the critic does not
     /// bootstrap from s_{t+1}, and the next episode starts from a start state.
     pub terminal: bool,
+    /// True when the task cut the episode at s_{t+1} without reaching a terminal state (a
+    /// time limit of its own, as Gymnasium's `truncated`): the episode ends here, but the
+    /// critic bootstraps from s_{t+1}. Whether the next episode may continue from s_{t+1}
+    /// is [`Environment::resume`]'s to say. Ignored when `terminal` is set.
+    pub truncated: bool,
     /// Events of this step.
     pub info: StepInfo,
 }
@@ -41,6 +46,11 @@ pub struct Step<O> {
 pub trait Environment {
     /// What the policy sees.
     type Observation;
+    /// What the policy chooses: `usize` for discrete actions, `Vec<f64>` for continuous ones
+    /// (the policy's [`Policy::Action`](crate::Policy::Action)). A continuous action comes as
+    /// the policy drew it, unbounded: a task with bounded actions clips it itself (the
+    /// density of the stored action is the policy's, whatever the task did with it).
+    type Action;
     /// The task's own failure type (a simulator blow-up, say).
     type Error: std::error::Error + Send + Sync + 'static;
 
@@ -57,7 +67,7 @@ pub trait Environment {
     /// (Algorithm 2, line 6).
     fn step<R: Rng + ?Sized>(
         &mut self,
-        action: usize,
+        action: &Self::Action,
         rng: &mut R,
     ) -> Result<Step<Self::Observation>, Self::Error>;
 }

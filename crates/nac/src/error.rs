@@ -100,8 +100,8 @@ pub enum NacError {
         episode: usize,
         /// Step t.
         step: usize,
-        /// The action a_t.
-        action: usize,
+        /// The action a_t, as [`Action::describe`](crate::Action::describe) writes it.
+        action: String,
     },
     /// theta contains NaN or infinity.
     #[error("theta[{index}] = {value} is not finite")]
@@ -120,22 +120,21 @@ pub enum NacError {
         episode: usize,
         /// Step t.
         step: usize,
-        /// The action.
-        action: usize,
+        /// The action, as [`Action::describe`](crate::Action::describe) writes it.
+        action: String,
         /// The value returned.
         value: f64,
     },
-    /// An action outside `0..action_count`.
-    #[error("episode {episode}, step {step}: action {action} is outside 0..{action_count}")]
+    /// An action that does not belong to the policy: a discrete action outside
+    /// `0..action_count`, or a continuous one of the wrong length or with a non-finite entry.
+    #[error("episode {episode}, step {step}: {reason}")]
     InvalidAction {
         /// Episode.
         episode: usize,
         /// Step t.
         step: usize,
-        /// The action.
-        action: usize,
-        /// The policy's number of actions.
-        action_count: usize,
+        /// What is wrong, naming the value ([`Action::check`](crate::Action::check)).
+        reason: String,
     },
     /// A reward that is NaN or infinite.
     #[error("episode {episode}, step {step}: reward {reward} is not finite")]
@@ -271,6 +270,21 @@ pub enum NacError {
         /// What is wrong.
         reason: String,
     },
+    /// A feature map, observation box, normaliser or action bound that cannot work.
+    #[error("invalid {what}: {reason}")]
+    InvalidFeatures {
+        /// Which argument.
+        what: &'static str,
+        /// Why, naming the value.
+        reason: String,
+    },
+    /// A policy method was called with an action that does not belong to the policy (see
+    /// [`Policy::checked_log_probability`](crate::Policy::checked_log_probability)).
+    #[error("the policy was called with an action that is not its own: {reason}")]
+    PolicyAction {
+        /// What is wrong, naming the value.
+        reason: String,
+    },
     /// A policy method was called with inputs of the wrong shape (see
     /// [`Policy::checked_log_probability`](crate::Policy::checked_log_probability)).
     #[error("the policy was called with {what} = {found}, but {expected} was expected")]
@@ -288,8 +302,8 @@ pub enum NacError {
         "the policy's log-probability of action {action} is {value}: theta or the encoding is too large for f64"
     )]
     PolicyValue {
-        /// The action.
-        action: usize,
+        /// The action, as [`Action::describe`](crate::Action::describe) writes it.
+        action: String,
         /// The value computed.
         value: f64,
     },

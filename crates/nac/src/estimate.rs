@@ -11,7 +11,9 @@ use lstdq::{
     StatisticsBuilder,
 };
 
-use crate::{DeltaScale, ImportanceWeights, NacError, NaturalGradient, Policy, TrajectoryStore};
+use crate::{
+    Action, DeltaScale, ImportanceWeights, NacError, NaturalGradient, Policy, TrajectoryStore,
+};
 
 /// Per-decision weights below this are counted as zero in the effective sample size.
 const TINY_WEIGHT: f64 = 1e-150;
@@ -72,7 +74,7 @@ impl Workspace {
         policy: &P,
         theta: &[f64],
         block: Range<usize>,
-        store: &TrajectoryStore,
+        store: &TrajectoryStore<P::Action>,
         episode: usize,
         iteration: usize,
     ) -> Result<NaturalGradient, NacError> {
@@ -131,7 +133,8 @@ impl Workspace {
                 let mut log_weight = 0.0;
                 let mut c = 0.0;
                 for t in 0..t_len {
-                    if saturated_log_probability(log_pi[t]) {
+                    // A density has no saturation in this sense; only probabilities count.
+                    if <P::Action as Action>::DISCRETE && saturated_log_probability(log_pi[t]) {
                         saturated += 1;
                     }
                     let log_rho = if unit_weights {

@@ -21,7 +21,10 @@ pub trait Learner {
     /// the policy or an update that would make theta non-finite); the learner stays usable.
     fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
     where
-        E: Environment<Observation = <Self::Policy as Policy>::Observation>,
+        E: Environment<
+                Observation = <Self::Policy as Policy>::Observation,
+                Action = <Self::Policy as Policy>::Action,
+            >,
         R: Rng;
 
     /// The current target parameters theta.
@@ -35,7 +38,7 @@ pub trait Learner {
 
     /// The stored trajectories, newest first: the last K for off-NAC, the last episode's for
     /// on-NAC.
-    fn store(&self) -> &TrajectoryStore;
+    fn store(&self) -> &TrajectoryStore<<Self::Policy as Policy>::Action>;
 
     /// The step rule, the critic's constants and the episode length.
     fn constants(&self) -> &LearningConstants;
@@ -46,10 +49,10 @@ pub trait Learner {
 
 /// What every learner of this crate keeps: the policy family, theta, the stored trajectories,
 /// the index l of the next episode and whether the last one ended in a terminal state.
-pub(crate) struct LearnerState<P> {
+pub(crate) struct LearnerState<P: Policy> {
     pub(crate) policy: P,
     pub(crate) theta: Vec<f64>,
-    pub(crate) store: TrajectoryStore,
+    pub(crate) store: TrajectoryStore<P::Action>,
     pub(crate) episode: usize,
     pub(crate) last_terminal: bool,
 }
@@ -75,7 +78,7 @@ impl<P: Policy> LearnerState<P> {
 
     /// A trajectory to collect the next episode into, reusing the buffers of the one the store
     /// dismissed last.
-    pub(crate) fn next_trajectory(&mut self) -> Trajectory {
+    pub(crate) fn next_trajectory(&mut self) -> Trajectory<P::Action> {
         self.store.take_spare().unwrap_or_else(|| {
             Trajectory::empty(
                 self.policy.encoding_dim(),
@@ -102,7 +105,7 @@ macro_rules! learner_state_accessors {
             &self.state.policy
         }
 
-        fn store(&self) -> &TrajectoryStore {
+        fn store(&self) -> &TrajectoryStore<P::Action> {
             &self.state.store
         }
 

@@ -27,6 +27,7 @@
 //! struct Bandit;
 //! impl Environment for Bandit {
 //!     type Observation = Vec<f64>;
+//!     type Action = usize;
 //!     type Error = std::convert::Infallible;
 //!     fn start<R: Rng + ?Sized>(&mut self, _: &mut R) -> Result<Vec<f64>, Self::Error> {
 //!         Ok(vec![1.0])
@@ -34,9 +35,10 @@
 //!     fn resume(&mut self) -> Option<Vec<f64>> {
 //!         None
 //!     }
-//!     fn step<R: Rng + ?Sized>(&mut self, a: usize, _: &mut R) -> Result<Step<Vec<f64>>, Self::Error> {
+//!     fn step<R: Rng + ?Sized>(&mut self, a: &usize, _: &mut R) -> Result<Step<Vec<f64>>, Self::Error> {
+//!         let a = *a;
 //!         let info = StepInfo { collision: a == 0, success: a == 1 };
-//!         Ok(Step { observation: vec![1.0], reward: a as f64, terminal: true, info })
+//!         Ok(Step { observation: vec![1.0], reward: a as f64, terminal: true, truncated: false, info })
 //!     }
 //! }
 //!
@@ -67,6 +69,7 @@
 //! ([`SigmaSchedule`], [`StartWeightRule`], [`BlockSchedule`]) are boxed trait objects called
 //! once per episode or iteration. `docs/actor.md` maps Algorithm 2 onto the code line by line.
 
+mod action;
 mod behaviour;
 mod blocks;
 mod collect;
@@ -74,6 +77,8 @@ mod config;
 mod environment;
 mod error;
 mod estimate;
+mod features;
+mod gaussian;
 mod learner;
 mod off_nac;
 mod on_nac;
@@ -82,7 +87,9 @@ mod record;
 mod softmax;
 mod start_weights;
 mod store;
+mod wrappers;
 
+pub use action::Action;
 pub use behaviour::{Exploration, SigmaSchedule, draw_behaviour};
 pub use blocks::{AllParameters, BlockSchedule};
 pub use config::{
@@ -91,12 +98,18 @@ pub use config::{
 };
 pub use environment::{Environment, Step, StepInfo};
 pub use error::{ConfigError, NacError};
+pub use features::{
+    Bounds, FeatureMap, Featurised, FourierBasis, LinearBasis, MAX_FEATURES, RadialBasis,
+    TileCoding,
+};
+pub use gaussian::LinearGaussian;
 pub use learner::Learner;
 pub use lstdq::{EpisodeEnd, LstdError, Par, RestartConvention};
 pub use off_nac::OffNac;
 pub use on_nac::OnNac;
-pub use policy::{Policy, logistic, softplus};
+pub use policy::{Policy, logistic, sample_discrete, softplus};
 pub use record::{CriticFailure, EpisodeRecord, Iteration, NaturalGradient, SATURATION};
 pub use softmax::LinearSoftmax;
 pub use start_weights::{StartWeightRule, StartWeights};
 pub use store::{RecordedTrajectory, Trajectory, TrajectoryStore};
+pub use wrappers::{ClippedActions, NormalisedObservations, RunningNormaliser};

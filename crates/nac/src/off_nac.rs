@@ -33,7 +33,7 @@ pub struct OffNac<P: Policy> {
     config: ValidOffNacConfig,
     xi: Vec<f64>,
     sigma_schedule: Box<dyn SigmaSchedule + Send>,
-    start_rule: Box<dyn StartWeightRule + Send>,
+    start_rule: Box<dyn StartWeightRule<P::Action> + Send>,
     blocks: Box<dyn BlockSchedule + Send>,
     workspace: Workspace,
     start_weights: Vec<f64>,
@@ -70,7 +70,10 @@ impl<P: Policy> OffNac<P> {
     }
 
     /// Replaces the start-weight rule (line 9).
-    pub fn with_start_weight_rule(mut self, rule: Box<dyn StartWeightRule + Send>) -> Self {
+    pub fn with_start_weight_rule(
+        mut self,
+        rule: Box<dyn StartWeightRule<P::Action> + Send>,
+    ) -> Self {
         self.start_rule = rule;
         self
     }
@@ -88,7 +91,10 @@ impl<P: Policy> OffNac<P> {
 
     /// Stores a trajectory collected elsewhere (see [`Trajectory::from_recorded`]) as D^1;
     /// its start weights are set by the learner's rule.
-    pub fn push_trajectory(&mut self, mut trajectory: Trajectory) -> Result<(), NacError> {
+    pub fn push_trajectory(
+        &mut self,
+        mut trajectory: Trajectory<P::Action>,
+    ) -> Result<(), NacError> {
         trajectory.check_fits(&self.state.policy)?;
         self.set_start_weights(&mut trajectory)?;
         self.state.store.push(trajectory);
@@ -142,7 +148,10 @@ impl<P: Policy> OffNac<P> {
         Ok(factor)
     }
 
-    fn set_start_weights(&mut self, trajectory: &mut Trajectory) -> Result<(), NacError> {
+    fn set_start_weights(
+        &mut self,
+        trajectory: &mut Trajectory<P::Action>,
+    ) -> Result<(), NacError> {
         let mut g = std::mem::take(&mut self.start_weights);
         g.clear();
         g.resize(trajectory.len(), 0.0);
@@ -172,7 +181,7 @@ impl<P: Policy> Learner for OffNac<P> {
     /// stores nothing.
     fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
     where
-        E: Environment<Observation = P::Observation>,
+        E: Environment<Observation = P::Observation, Action = P::Action>,
         R: Rng,
     {
         let l = self.state.episode;

@@ -148,7 +148,7 @@ impl<P: Policy> Learner for OnNac<P> {
     /// critic failure is recorded as [`Iteration::Held`] and theta stays.
     fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
     where
-        E: Environment<Observation = P::Observation>,
+        E: Environment<Observation = P::Observation, Action = P::Action>,
         R: Rng,
     {
         let l = self.state.episode;

@@ -1,14 +1,16 @@
-//! The [`Policy`] trait: a stochastic policy over a discrete action set, parameterised by a
-//! vector theta.
+//! The [`Policy`] trait: a stochastic policy over discrete or continuous actions,
+//! parameterised by a vector theta.
 
 use std::ops::Range;
 
 use rand::Rng;
 
-use crate::NacError;
+use crate::{Action, NacError};
 
-/// A parametric family of stochastic policies pi_theta(a | s) over the actions
-/// `0..action_count()`, together with the state features psi(s) of the critic's value part.
+/// A parametric family of stochastic policies pi_theta(a | s), over the discrete actions
+/// `0..action_count()` ([`Policy::Action`] = `usize`) or over real action vectors of length
+/// `action_count()` (`Vec<f64>`, where pi is a density), together with the state features
+/// psi(s) of the critic's value part.
 ///
 /// The policy does not own its parameters: every method takes theta, so the same family
 /// evaluates the target policy pi_theta and a behaviour policy b = pi_Xi (eq. 21).
@@ -25,7 +27,11 @@ pub trait Policy {
     /// What the environment hands the policy at each step.
     type Observation;
 
-    /// The number of discrete actions; actions are `0..action_count()`.
+    /// What the policy chooses: `usize` for discrete actions, `Vec<f64>` for continuous ones.
+    type Action: Action;
+
+    /// The number of discrete actions (actions are `0..action_count()`), or the length of a
+    /// continuous action vector.
     fn action_count(&self) -> usize;
 
     /// The length of theta.
@@ -55,8 +61,9 @@ pub trait Policy {
     /// V(s) by psi(s)' v (section 2.4).
     fn value_features(&self, observation: &Self::Observation, features: &mut [f64]);
 
-    /// log pi_theta(a | s) for the encoded state. May be `-inf` when the action is impossible.
-    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64;
+    /// log pi_theta(a | s) for the encoded state (a log-density for continuous actions). May
+    /// be `-inf` when the action is impossible.
+    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: &Self::Action) -> f64;
 
     /// Writes the compatible features d log pi_theta(a | s) / d theta_j for j in `block`
     /// into `features` (length `block.len()`) and returns log pi_theta(a | s).
@@ -67,23 +74,24 @@ pub trait Policy {
         &self,
         theta: &[f64],
         encoding: &[f64],
-        action: usize,
+        action: &Self::Action,
         block: Range<usize>,
         features: &mut [f64],
     ) -> f64;
 
     /// [`Policy::log_probability`] for inputs that come from outside a learner: theta must
     /// have [`Policy::parameter_dim`] finite entries, the encoding [`Policy::encoding_dim`]
-    /// finite entries and the action must be below [`Policy::action_count`]; otherwise
-    /// [`NacError::PolicyCall`], [`NacError::NonFiniteTheta`] or
-    /// [`NacError::NonFiniteFeature`]. A result that is NaN or positive (theta x encoding
-    /// overflowed) is [`NacError::PolicyValue`]; -inf (probability zero) is returned as it is.
+    /// finite entries and the action must belong to the policy ([`Action::check`]); otherwise
+    /// [`NacError::PolicyCall`], [`NacError::NonFiniteTheta`],
+    /// [`NacError::NonFiniteFeature`] or [`NacError::PolicyAction`]. A result that is NaN,
+    /// or positive for a discrete action (theta x encoding overflowed), or +inf for a density,
+    /// is [`NacError::PolicyValue`]; -inf (probability zero) is returned as it is.
     /// The unchecked method is what the learners call, after checking theta once.
     fn checked_log_probability(
         &self,
         theta: &[f64],
         encoding: &[f64],
-        action: usize,
+        action: &Self::Action,
     ) -> Result<f64, NacError> {
         check_call(self, theta, encoding, action)?;
         check_value(action, self.log_probability(theta, encoding, action))
@@ -95,7 +103,7 @@ pub trait Policy {
         &self,
         theta: &[f64],
         encoding: &[f64],
-        action: usize,
+        action: &Self::Action,
         block: Range<usize>,
         features: &mut [f64],
     ) -> Result<f64, NacError> {
@@ -118,27 +126,17 @@ pub trait Policy {
         let log_probability = self.compatible_features(theta, encoding, action, block, features);
         if features.iter().any(|f| !f.is_finite()) {
             return Err(NacError::PolicyValue {
-                action,
+                action: action.describe(),
                 value: f64::NAN,
             });
         }
         check_value(action, log_probability)
     }
 
-    /// Draws an action a ~ pi_theta(. | s) (Algorithm 2, line 6). The default inverts the
-    /// cumulative distribution of [`Policy::log_probability`] with one uniform draw.
-    fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
-        let u: f64 = rng.random();
-        let mut cumulative = 0.0;
-        let last = self.action_count().saturating_sub(1);
-        for action in 0..last {
-            cumulative += self.log_probability(theta, encoding, action).exp();
-            if u < cumulative {
-                return action;
-            }
-        }
-        last
-    }
+    /// Draws an action a ~ pi_theta(. | s) (Algorithm 2, line 6). A discrete policy may
+    /// implement it with [`sample_discrete`].
+    fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R)
+    -> Self::Action;
 
     /// log pi_theta(a_t | s_t) for a whole trajectory: `encodings` is T x
     /// [`Policy::encoding_dim`] row by row, `actions` and `log_probabilities` have length T.
@@ -149,11 +147,11 @@ pub trait Policy {
         &self,
         theta: &[f64],
         encodings: &[f64],
-        actions: &[usize],
+        actions: &[Self::Action],
         log_probabilities: &mut [f64],
     ) {
         let e = self.encoding_dim();
-        for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
+        for (t, (action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
             *out = self.log_probability(theta, &encodings[t * e..(t + 1) * e], action);
         }
     }
@@ -165,14 +163,14 @@ pub trait Policy {
         &self,
         theta: &[f64],
         encodings: &[f64],
-        actions: &[usize],
+        actions: &[Self::Action],
         block: Range<usize>,
         features: &mut [f64],
         log_probabilities: &mut [f64],
     ) {
         let e = self.encoding_dim();
         let m = block.len();
-        for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
+        for (t, (action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
             *out = self.compatible_features(
                 theta,
                 &encodings[t * e..(t + 1) * e],
@@ -184,11 +182,42 @@ pub trait Policy {
     }
 }
 
-/// A log-probability must be a number <= 0; -inf (probability zero) is allowed, as
-/// [`Policy::log_probability`] documents.
-fn check_value(action: usize, value: f64) -> Result<f64, NacError> {
-    if value.is_nan() || value > 0.0 {
-        Err(NacError::PolicyValue { action, value })
+/// Draws a ~ pi_theta(. | s) over the discrete actions `0..policy.action_count()` by
+/// inverting the cumulative distribution of [`Policy::log_probability`] with one uniform
+/// draw: the [`Policy::sample`] of a discrete policy that has nothing faster.
+///
+/// theta and the encoding must be finite (the learners check theta once); with a NaN among
+/// them the draw is not a draw from any distribution.
+pub fn sample_discrete<P, R>(policy: &P, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize
+where
+    P: Policy<Action = usize> + ?Sized,
+    R: Rng + ?Sized,
+{
+    let u: f64 = rng.random();
+    let mut cumulative = 0.0;
+    let last = policy.action_count().saturating_sub(1);
+    for action in 0..last {
+        cumulative += policy.log_probability(theta, encoding, &action).exp();
+        if u < cumulative {
+            return action;
+        }
+    }
+    last
+}
+
+/// A log-probability must be a number <= 0 for a discrete action, a number below +inf for a
+/// density; -inf (probability zero) is allowed, as [`Policy::log_probability`] documents.
+fn check_value<A: Action>(action: &A, value: f64) -> Result<f64, NacError> {
+    let too_large = if A::DISCRETE {
+        value > 0.0
+    } else {
+        value == f64::INFINITY
+    };
+    if value.is_nan() || too_large {
+        Err(NacError::PolicyValue {
+            action: action.describe(),
+            value,
+        })
     } else {
         Ok(value)
     }
@@ -199,7 +228,7 @@ fn check_call<P: Policy + ?Sized>(
     policy: &P,
     theta: &[f64],
     encoding: &[f64],
-    action: usize,
+    action: &P::Action,
 ) -> Result<(), NacError> {
     let expect = |what, expected: usize, found: usize| {
         if expected == found {
@@ -218,13 +247,9 @@ fn check_call<P: Policy + ?Sized>(
         policy.encoding_dim(),
         encoding.len(),
     )?;
-    if action >= policy.action_count() {
-        return Err(NacError::PolicyCall {
-            what: "an action (the bound is the action count)",
-            expected: policy.action_count(),
-            found: action,
-        });
-    }
+    action
+        .check(policy.action_count())
+        .map_err(|reason| NacError::PolicyAction { reason })?;
     if let Some(index) = theta.iter().position(|t| !t.is_finite()) {
         return Err(NacError::NonFiniteTheta {
             index,

@@ -2,7 +2,9 @@
 
 use std::ops::Range;
 
-use crate::{NacError, Policy};
+use rand::Rng;
+
+use crate::{NacError, Policy, sample_discrete};
 
 /// pi_theta(a | x) = exp(theta_a' x) / sum_b exp(theta_b' x) over `actions` actions and
 /// observations x in R^`features`, with the last action as reference (theta_{A-1} = 0), so
@@ -11,7 +13,8 @@ use crate::{NacError, Policy};
 /// the Fisher matrix (and the critic's A) singular.
 ///
 /// Compatible features: d log pi(b | x) / d theta_{a,j} = (1[a = b] - pi(a | x)) x_j.
-/// The value features psi(s) are the observation x itself.
+/// The value features psi(s) are the observation x itself, which must have exactly
+/// `features` numbers (a longer one is refused rather than cut).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LinearSoftmax {
     actions: usize,
@@ -69,6 +72,7 @@ impl LinearSoftmax {
 
 impl Policy for LinearSoftmax {
     type Observation = Vec<f64>;
+    type Action = usize;
 
     fn action_count(&self) -> usize {
         self.actions
@@ -87,7 +91,7 @@ impl Policy for LinearSoftmax {
     }
 
     fn check_observation(&self, observation: &Vec<f64>) -> Result<(), String> {
-        if observation.len() < self.features {
+        if observation.len() != self.features {
             return Err(format!(
                 "the observation has {} numbers, but the softmax policy reads {} features",
                 observation.len(),
@@ -105,18 +109,23 @@ impl Policy for LinearSoftmax {
         features.copy_from_slice(&observation[..self.features]);
     }
 
-    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
-        self.logit(theta, encoding, action) - self.log_normaliser(theta, encoding)
+    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: &usize) -> f64 {
+        self.logit(theta, encoding, *action) - self.log_normaliser(theta, encoding)
+    }
+
+    fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
+        sample_discrete(self, theta, encoding, rng)
     }
 
     fn compatible_features(
         &self,
         theta: &[f64],
         encoding: &[f64],
-        action: usize,
+        action: &usize,
         block: Range<usize>,
         out: &mut [f64],
     ) -> f64 {
+        let action = *action;
         let log_z = self.log_normaliser(theta, encoding);
         // pi(a | x) once per action row of the block, not once per coordinate.
         let mut row = usize::MAX;
@@ -145,22 +154,22 @@ mod tests {
         let x = [1.0, -0.6];
         for action in 0..3 {
             let mut analytic = [0.0; 4];
-            policy.compatible_features(&theta, &x, action, 0..4, &mut analytic);
+            policy.compatible_features(&theta, &x, &action, 0..4, &mut analytic);
             for j in 0..4 {
                 let (mut plus, mut minus) = (theta, theta);
                 plus[j] += 1e-6;
                 minus[j] -= 1e-6;
-                let numeric = (policy.log_probability(&plus, &x, action)
-                    - policy.log_probability(&minus, &x, action))
+                let numeric = (policy.log_probability(&plus, &x, &action)
+                    - policy.log_probability(&minus, &x, &action))
                     / 2e-6;
                 assert!((numeric - analytic[j]).abs() < 1e-8, "a {action} j {j}");
             }
             let mut part = [0.0; 2];
-            policy.compatible_features(&theta, &x, action, 1..3, &mut part);
+            policy.compatible_features(&theta, &x, &action, 1..3, &mut part);
             assert_eq!(part, [analytic[1], analytic[2]]);
         }
         let total: f64 = (0..3)
-            .map(|a| policy.log_probability(&theta, &x, a).exp())
+            .map(|a| policy.log_probability(&theta, &x, &a).exp())
             .sum();
         assert!((total - 1.0).abs() < 1e-12);
     }

@@ -1,13 +1,15 @@
 //! Start weights g_t of quasi-active sampling (section 2.3; Algorithm 2, line 9).
 
-use crate::Trajectory;
+use crate::{Action, Trajectory};
 
 /// Determines g_0 .. g_{T-1} from a freshly collected trajectory (Algorithm 2, line 9).
 /// Implement it to put the critic's attention where you want it (section 2.3).
-pub trait StartWeightRule {
+///
+/// `A` is the policy's action type (`usize` for discrete actions, the default).
+pub trait StartWeightRule<A = usize> {
     /// Writes g_t >= 0 for t = 0 .. T-1 into `g` (length T). The trajectory's own start
     /// weights are not yet set when this is called.
-    fn start_weights(&self, trajectory: &Trajectory, g: &mut [f64]);
+    fn start_weights(&self, trajectory: &Trajectory<A>, g: &mut [f64]);
 }
 
 /// The built-in start-weight rules.
@@ -35,8 +37,8 @@ impl StartWeights {
     }
 }
 
-impl StartWeightRule for StartWeights {
-    fn start_weights(&self, trajectory: &Trajectory, g: &mut [f64]) {
+impl<A: Action> StartWeightRule<A> for StartWeights {
+    fn start_weights(&self, trajectory: &Trajectory<A>, g: &mut [f64]) {
         g.fill(0.0);
         if g.is_empty() {
             return;

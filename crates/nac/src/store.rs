@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 
 use lstdq::EpisodeEnd;
 
-use crate::{NacError, Policy, StepInfo};
+use crate::{Action, NacError, Policy, StepInfo};
 
 /// One stored trajectory D^k = {T, s_{0:T}, a_{0:T-1}, r_{1:T}, g_{0:T-1}, b_Xi}: everything
 /// needed to recompute rho_t = pi_theta(a_t | s_t) / b(a_t | s_t) and the compatible features
@@ -15,8 +15,11 @@ use crate::{NacError, Policy, StepInfo};
 /// features psi(s_0) .. psi(s_T) (zeros for a terminal s_T). The behaviour policy is kept
 /// both as its parameters Xi and as log b(a_t | s_t) for every taken action, so rho never
 /// needs the behaviour policy re-evaluated.
+///
+/// `A` is the policy's [`Policy::Action`]: `usize` for discrete actions (the default),
+/// `Vec<f64>` for continuous ones.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Trajectory {
+pub struct Trajectory<A = usize> {
     pub(crate) episode: usize,
     pub(crate) started_fresh: bool,
     pub(crate) sigma: f64,
@@ -24,7 +27,7 @@ pub struct Trajectory {
     pub(crate) encoding_dim: usize,
     pub(crate) value_dim: usize,
     pub(crate) encodings: Vec<f64>,
-    pub(crate) actions: Vec<usize>,
+    pub(crate) actions: Vec<A>,
     pub(crate) behaviour_log_probabilities: Vec<f64>,
     pub(crate) value_features: Vec<f64>,
     pub(crate) rewards: Vec<f64>,
@@ -36,7 +39,7 @@ pub struct Trajectory {
 /// A trajectory recorded elsewhere, to be checked and stored with
 /// [`Trajectory::from_recorded`] (for offline data, or for a task driven by its own loop).
 #[derive(Debug, Clone, Copy)]
-pub struct RecordedTrajectory<'a> {
+pub struct RecordedTrajectory<'a, A = usize> {
     /// The episode index to report in errors and records.
     pub episode: usize,
     /// The behaviour parameters Xi that generated it.
@@ -46,7 +49,7 @@ pub struct RecordedTrajectory<'a> {
     /// Encodings of s_0 .. s_{T-1}, T x encoding_dim, row by row.
     pub encodings: &'a [f64],
     /// Actions a_0 .. a_{T-1}.
-    pub actions: &'a [usize],
+    pub actions: &'a [A],
     /// log b(a_t | s_t); `None` recomputes it from `behaviour_theta`.
     pub behaviour_log_probabilities: Option<&'a [f64]>,
     /// psi(s_0) .. psi(s_T), (T + 1) x value_dim.
@@ -59,7 +62,7 @@ pub struct RecordedTrajectory<'a> {
     pub end: EpisodeEnd,
 }
 
-impl Trajectory {
+impl<A: Action> Trajectory<A> {
     pub(crate) fn empty(encoding_dim: usize, value_dim: usize, parameter_dim: usize) -> Self {
         Self {
             episode: 0,
@@ -81,7 +84,7 @@ impl Trajectory {
 
     /// Checks that this trajectory was recorded for a policy of the shape of `policy`:
     /// encoding, value and parameter dimensions, and actions inside the action set.
-    pub(crate) fn check_fits<P: Policy>(&self, policy: &P) -> Result<(), NacError> {
+    pub(crate) fn check_fits<P: Policy<Action = A>>(&self, policy: &P) -> Result<(), NacError> {
         let differ = |what, expected: usize, found: usize| {
             if expected == found {
                 Ok(())
@@ -108,13 +111,16 @@ impl Trajectory {
             policy.parameter_dim(),
             self.behaviour_theta.len(),
         )?;
-        if let Some(&action) = self.actions.iter().max()
-            && action >= policy.action_count()
+        if let Some((step, reason)) = self
+            .actions
+            .iter()
+            .enumerate()
+            .find_map(|(t, a)| a.check(policy.action_count()).err().map(|r| (t, r)))
         {
-            return Err(NacError::ForeignTrajectory {
-                what: "largest action + 1",
-                expected: policy.action_count(),
-                found: action + 1,
+            return Err(NacError::InvalidAction {
+                episode: self.episode,
+                step,
+                reason,
             });
         }
         Ok(())
@@ -134,8 +140,8 @@ impl Trajectory {
     /// Checks a recorded trajectory against `policy` and stores it with start weights g_0 = 1.
     /// Every shape, action, log-probability, feature and reward is checked; a taken action
     /// with behaviour probability zero is [`NacError::ZeroBehaviourProbability`].
-    pub fn from_recorded<P: Policy>(
-        recorded: &RecordedTrajectory<'_>,
+    pub fn from_recorded<P: Policy<Action = A>>(
+        recorded: &RecordedTrajectory<'_, A>,
         policy: &P,
     ) -> Result<Self, NacError> {
         let (e, p, n) = (
@@ -171,6 +177,12 @@ impl Trajectory {
         if let Some(info) = recorded.info {
             shape("info", t_len, info.len())?;
         }
+        if let Some(index) = recorded.behaviour_theta.iter().position(|v| !v.is_finite()) {
+            return Err(NacError::NonFiniteTheta {
+                index,
+                value: recorded.behaviour_theta[index],
+            });
+        }
         if !(recorded.sigma.is_finite() && recorded.sigma >= 0.0) {
             return Err(NacError::InvalidSigma {
                 episode,
@@ -185,7 +197,7 @@ impl Trajectory {
             .copy_from_slice(recorded.behaviour_theta);
         for t in 0..t_len {
             let encoding = &recorded.encodings[t * e..(t + 1) * e];
-            let action = recorded.actions[t];
+            let action = &recorded.actions[t];
             check_action(episode, t, action, policy.action_count())?;
             check_finite(episode, t, "encoding", encoding)?;
             check_finite(
@@ -275,7 +287,7 @@ impl Trajectory {
     }
 
     /// Actions a_0 .. a_{T-1}.
-    pub fn actions(&self) -> &[usize] {
+    pub fn actions(&self) -> &[A] {
         &self.actions
     }
 
@@ -328,13 +340,13 @@ impl Trajectory {
 /// The last K trajectories D^{1:K} (Algorithm 2, line 2): pushing a new one beyond K
 /// dismisses the oldest, whose buffers are reused for the next episode.
 #[derive(Debug, Clone)]
-pub struct TrajectoryStore {
+pub struct TrajectoryStore<A = usize> {
     capacity: usize,
-    trajectories: VecDeque<Trajectory>,
-    spare: Option<Trajectory>,
+    trajectories: VecDeque<Trajectory<A>>,
+    spare: Option<Trajectory<A>>,
 }
 
-impl TrajectoryStore {
+impl<A> TrajectoryStore<A> {
     /// An empty store for K = `capacity` trajectories (K >= 1 is the config's business; a
     /// zero capacity is raised to one).
     pub fn new(capacity: usize) -> Self {
@@ -362,7 +374,7 @@ impl TrajectoryStore {
     }
 
     /// Stores `trajectory` as D^1, dismissing the oldest when K are held.
-    pub fn push(&mut self, trajectory: Trajectory) {
+    pub fn push(&mut self, trajectory: Trajectory<A>) {
         if self.trajectories.len() == self.capacity {
             self.spare = self.trajectories.pop_back();
         }
@@ -370,63 +382,63 @@ impl TrajectoryStore {
     }
 
     /// The stored trajectories, newest (D^1) first.
-    pub fn iter(&self) -> impl ExactSizeIterator<Item = &Trajectory> {
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = &Trajectory<A>> {
         self.trajectories.iter()
     }
 
     /// D^k, k = 1 for the newest.
-    pub fn get(&self, k: usize) -> Option<&Trajectory> {
+    pub fn get(&self, k: usize) -> Option<&Trajectory<A>> {
         k.checked_sub(1).and_then(|i| self.trajectories.get(i))
     }
 
     /// A trajectory whose buffers can be reused (the last one dismissed), if any.
-    pub(crate) fn take_spare(&mut self) -> Option<Trajectory> {
+    pub(crate) fn take_spare(&mut self) -> Option<Trajectory<A>> {
         self.spare.take()
     }
 }
 
-pub(crate) fn check_action(
+pub(crate) fn check_action<A: Action>(
     episode: usize,
     step: usize,
-    action: usize,
+    action: &A,
     action_count: usize,
 ) -> Result<(), NacError> {
-    if action < action_count {
-        Ok(())
-    } else {
-        Err(NacError::InvalidAction {
+    action
+        .check(action_count)
+        .map_err(|reason| NacError::InvalidAction {
             episode,
             step,
-            action,
-            action_count,
+            reason,
         })
-    }
 }
 
-pub(crate) fn check_behaviour_log_probability(
+pub(crate) fn check_behaviour_log_probability<A: Action>(
     episode: usize,
     step: usize,
-    action: usize,
+    action: &A,
     log_b: f64,
 ) -> Result<(), NacError> {
+    // log b > 0 would be a probability above one (allowing rounding at 0); a density may
+    // exceed one, but not be infinite.
+    let invalid = log_b.is_nan()
+        || if A::DISCRETE {
+            log_b > 1e-12
+        } else {
+            log_b == f64::INFINITY
+        };
     if log_b == f64::NEG_INFINITY {
         Err(NacError::ZeroBehaviourProbability {
             episode,
             step,
-            action,
+            action: action.describe(),
         })
-    } else if log_b.is_nan() || log_b > 0.0 {
-        // log b > 0 would be a probability above one (allowing rounding at 0).
-        if log_b > 1e-12 || log_b.is_nan() {
-            Err(NacError::InvalidLogProbability {
-                episode,
-                step,
-                action,
-                value: log_b,
-            })
-        } else {
-            Ok(())
-        }
+    } else if invalid {
+        Err(NacError::InvalidLogProbability {
+            episode,
+            step,
+            action: action.describe(),
+            value: log_b,
+        })
     } else {
         Ok(())
     }

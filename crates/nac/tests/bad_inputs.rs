@@ -18,6 +18,7 @@ struct Vectors {
 
 impl Environment for Vectors {
     type Observation = Vec<f64>;
+    type Action = usize;
     type Error = std::convert::Infallible;
     fn start<R: rand::Rng + ?Sized>(&mut self, _: &mut R) -> Result<Vec<f64>, Self::Error> {
         self.t = 0;
@@ -28,7 +29,7 @@ impl Environment for Vectors {
     }
     fn step<R: rand::Rng + ?Sized>(
         &mut self,
-        _: usize,
+        _: &usize,
         _: &mut R,
     ) -> Result<Step<Vec<f64>>, Self::Error> {
         self.t += 1;
@@ -36,6 +37,7 @@ impl Environment for Vectors {
             observation: vec![1.0; self.len],
             reward: 1.0,
             terminal: self.t >= 5,
+            truncated: false,
             info: StepInfo::default(),
         })
     }
@@ -174,28 +176,28 @@ fn checked_policy_calls_refuse_wrong_shapes() {
     let p = LinearSoftmax::new(3, 2).unwrap();
     let theta = [0.1, 0.2, 0.3, 0.4];
     let x = [1.0, -1.0];
-    assert!(p.checked_log_probability(&theta, &x, 2).is_ok());
+    assert!(p.checked_log_probability(&theta, &x, &2).is_ok());
     for (theta, x, action) in [
         (&theta[..2], &x[..], 0),
         (&theta[..], &x[..1], 0),
         (&theta[..], &x[..], 3),
     ] {
         assert!(matches!(
-            p.checked_log_probability(theta, x, action),
-            Err(NacError::PolicyCall { .. })
+            p.checked_log_probability(theta, x, &action),
+            Err(NacError::PolicyCall { .. } | NacError::PolicyAction { .. })
         ));
     }
     assert!(matches!(
-        p.checked_log_probability(&[f64::NAN, 0.0, 0.0, 0.0], &x, 0),
+        p.checked_log_probability(&[f64::NAN, 0.0, 0.0, 0.0], &x, &0),
         Err(NacError::NonFiniteTheta { index: 0, .. })
     ));
     let mut out = [0.0; 2];
     assert!(matches!(
-        p.checked_compatible_features(&theta, &x, 0, 0..3, &mut out),
+        p.checked_compatible_features(&theta, &x, &0, 0..3, &mut out),
         Err(NacError::PolicyCall { .. })
     ));
     assert!(matches!(
-        p.checked_compatible_features(&theta, &x, 0, 2..9, &mut out),
+        p.checked_compatible_features(&theta, &x, &0, 2..9, &mut out),
         Err(NacError::InvalidBlock { .. })
     ));
 }
@@ -222,11 +224,11 @@ proptest! {
         action in 0usize..3,
     ) {
         let p = LinearSoftmax::new(3, 2).unwrap();
-        if let Ok(v) = p.checked_log_probability(&theta, &x, action) {
+        if let Ok(v) = p.checked_log_probability(&theta, &x, &action) {
             prop_assert!(!v.is_nan() && v <= 0.0, "log pi = {v}");
         }
         let mut out = [0.0; 4];
-        if let Ok(v) = p.checked_compatible_features(&theta, &x, action, 0..4, &mut out) {
+        if let Ok(v) = p.checked_compatible_features(&theta, &x, &action, 0..4, &mut out) {
             prop_assert!(!v.is_nan() && v <= 0.0);
             prop_assert!(out.iter().all(|f| f.is_finite()));
         }

@@ -172,6 +172,7 @@ struct Rigged {
 
 impl Policy for Rigged {
     type Observation = Vec<f64>;
+    type Action = usize;
     fn action_count(&self) -> usize {
         2
     }
@@ -190,8 +191,8 @@ impl Policy for Rigged {
     fn value_features(&self, o: &Vec<f64>, f: &mut [f64]) {
         self.inner.value_features(o, f)
     }
-    fn log_probability(&self, theta: &[f64], e: &[f64], a: usize) -> f64 {
-        if self.impossible && a == self.action {
+    fn log_probability(&self, theta: &[f64], e: &[f64], a: &usize) -> f64 {
+        if self.impossible && *a == self.action {
             f64::NEG_INFINITY
         } else {
             self.inner.log_probability(theta, e, a)
@@ -201,7 +202,7 @@ impl Policy for Rigged {
         &self,
         theta: &[f64],
         e: &[f64],
-        a: usize,
+        a: &usize,
         b: Range<usize>,
         f: &mut [f64],
     ) -> f64 {
@@ -227,6 +228,7 @@ enum Fault {
 
 impl Environment for Faulty {
     type Observation = Vec<f64>;
+    type Action = usize;
     type Error = std::io::Error;
     fn start<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<Vec<f64>, std::io::Error> {
         Ok(self.chain.start(rng).unwrap())
@@ -236,7 +238,7 @@ impl Environment for Faulty {
     }
     fn step<R: Rng + ?Sized>(
         &mut self,
-        action: usize,
+        action: &usize,
         rng: &mut R,
     ) -> Result<Step<Vec<f64>>, std::io::Error> {
         let mut step = self.chain.step(action, rng).unwrap();
@@ -290,8 +292,8 @@ fn invalid_inputs_while_learning() {
         Err(NacError::ZeroBehaviourProbability {
             episode: 0,
             step: 0,
-            action: 1
-        })
+            action,
+        }) if action == "1"
     ));
     assert!(l.store().is_empty());
     let rigged = Rigged {
@@ -302,11 +304,7 @@ fn invalid_inputs_while_learning() {
     let mut l = OffNac::new(rigged, vec![0.0; 7], valid.clone()).unwrap();
     assert!(matches!(
         l.run_episode(&mut chain, &mut rng),
-        Err(NacError::InvalidAction {
-            action: 5,
-            action_count: 2,
-            ..
-        })
+        Err(NacError::InvalidAction { reason, .. }) if reason == "action 5 is outside 0..2"
     ));
 
     let mut l = learner(config.clone());
@@ -509,8 +507,8 @@ fn invalid_recorded_trajectories() {
         Err(NacError::ZeroBehaviourProbability {
             episode: 3,
             step: 1,
-            action: 1
-        })
+            action,
+        }) if action == "1"
     ));
     assert!(matches!(
         Trajectory::from_recorded(

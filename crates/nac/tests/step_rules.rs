@@ -44,7 +44,7 @@ fn config(sigma: f64, delta: f64, weights: ImportanceWeights) -> OffNacConfig {
 
 /// A learner of `policy` that has stored `EPISODES` episodes of a random four-state MDP
 /// (behaviour parameters drawn around theta_0 with `sigma`), its theta then set to `theta`.
-fn stored<P: Policy<Observation = Vec<f64>>>(
+fn stored<P: Policy<Observation = Vec<f64>, Action = usize>>(
     policy: P,
     theta0: &[f64],
     theta: &[f64],
@@ -72,7 +72,7 @@ fn direct_fisher<P: Policy>(learner: &OffNac<P>, block: Range<usize>, unit: bool
     let mut phi = vec![0.0; m];
     for trajectory in learner.store().iter() {
         for t in 0..trajectory.len() {
-            let action = trajectory.actions()[t];
+            let action = &trajectory.actions()[t];
             let log_pi = policy.compatible_features(
                 theta,
                 trajectory.encoding(t),
@@ -171,6 +171,7 @@ impl Rescaled {
 
 impl Policy for Rescaled {
     type Observation = Vec<f64>;
+    type Action = usize;
     fn action_count(&self) -> usize {
         self.inner.action_count()
     }
@@ -189,15 +190,18 @@ impl Policy for Rescaled {
     fn value_features(&self, observation: &Vec<f64>, features: &mut [f64]) {
         self.inner.value_features(observation, features);
     }
-    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
+    fn log_probability(&self, theta: &[f64], encoding: &[f64], action: &usize) -> f64 {
         self.inner
             .log_probability(&self.original(theta), encoding, action)
+    }
+    fn sample<R: rand::Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
+        nac::sample_discrete(self, theta, encoding, rng)
     }
     fn compatible_features(
         &self,
         theta: &[f64],
         encoding: &[f64],
-        action: usize,
+        action: &usize,
         block: Range<usize>,
         features: &mut [f64],
     ) -> f64 {
@@ -518,7 +522,7 @@ fn the_saturated_share_counts_near_deterministic_steps() {
     let steps: usize = learner.store().iter().map(|t| t.len()).sum();
     let probability = |t: &nac::Trajectory, s: usize| {
         policy
-            .log_probability(&half, t.encoding(s), t.actions()[s])
+            .log_probability(&half, t.encoding(s), &t.actions()[s])
             .exp()
     };
     let expected = learner

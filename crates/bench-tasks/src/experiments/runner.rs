@@ -95,7 +95,7 @@ fn run_with<P>(
     on_episode: &mut dyn FnMut(&EpisodeRecord),
 ) -> Result<RunOutcome, ExperimentError>
 where
-    P: Policy<Observation = CpgObservation> + Clone + Send + 'static,
+    P: Policy<Observation = CpgObservation, Action = usize> + Clone + Send + 'static,
 {
     let (mut theta_rng, task_seed, mut rng, eval_seed, mut eval_rng) = derive_seeds(seed);
     let theta0 = initial_theta(settings.policy, settings.initial, &mut theta_rng);
@@ -147,7 +147,7 @@ fn drive<L, R>(
 ) -> Result<(Vec<EpisodeRecord>, Vec<f64>), ExperimentError>
 where
     L: Learner,
-    L::Policy: Policy<Observation = CpgObservation>,
+    L::Policy: Policy<Observation = CpgObservation, Action = usize>,
     R: rand::Rng,
 {
     let mut records = Vec::with_capacity(episodes);

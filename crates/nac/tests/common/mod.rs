@@ -92,7 +92,7 @@ impl FiniteMdp {
         let pi: Vec<Vec<f64>> = (0..n)
             .map(|s| {
                 (0..self.actions)
-                    .map(|a| policy.log_probability(theta, &self.features[s], a).exp())
+                    .map(|a| policy.log_probability(theta, &self.features[s], &a).exp())
                     .collect()
             })
             .collect();
@@ -120,7 +120,7 @@ impl FiniteMdp {
                 let q = self.reward[s][a]
                     + (1.0 - self.terminate[s][a])
                         * (0..n).map(|s2| self.next[s][a][s2] * v[s2]).sum::<f64>();
-                policy.compatible_features(theta, &self.features[s], a, 0..k, &mut score);
+                policy.compatible_features(theta, &self.features[s], &a, 0..k, &mut score);
                 for i in 0..k {
                     grad[i] += d[s] * pi[s][a] * score[i] * q;
                     for l in 0..k {
@@ -167,6 +167,7 @@ pub fn solve(a: &[Vec<f64>], b: &[f64]) -> Vec<f64> {
 
 impl Environment for FiniteMdp {
     type Observation = Vec<f64>;
+    type Action = usize;
     type Error = NeverFails;
 
     fn start<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<Vec<f64>, NeverFails> {
@@ -181,9 +182,10 @@ impl Environment for FiniteMdp {
 
     fn step<R: Rng + ?Sized>(
         &mut self,
-        action: usize,
+        action: &usize,
         rng: &mut R,
     ) -> Result<Step<Vec<f64>>, NeverFails> {
+        let action = *action;
         let s = self.state.expect("started");
         let reward = self.reward[s][action];
         if rng.random::<f64>() < self.terminate[s][action] {
@@ -192,6 +194,7 @@ impl Environment for FiniteMdp {
                 observation: vec![0.0; self.features[s].len()],
                 reward,
                 terminal: true,
+                truncated: false,
                 info: StepInfo::default(),
             });
         }
@@ -201,6 +204,7 @@ impl Environment for FiniteMdp {
             observation: self.features[s2].clone(),
             reward,
             terminal: false,
+            truncated: false,
             info: StepInfo::default(),
         })
     }
@@ -238,6 +242,7 @@ impl Chain {
 
 impl Environment for Chain {
     type Observation = Vec<f64>;
+    type Action = usize;
     type Error = NeverFails;
 
     fn start<R: Rng + ?Sized>(&mut self, _rng: &mut R) -> Result<Vec<f64>, NeverFails> {
@@ -251,9 +256,10 @@ impl Environment for Chain {
 
     fn step<R: Rng + ?Sized>(
         &mut self,
-        action: usize,
+        action: &usize,
         rng: &mut R,
     ) -> Result<Step<Vec<f64>>, NeverFails> {
+        let action = *action;
         let position = self.position.expect("started");
         let right = (action == 1) != (rng.random::<f64>() < self.slip);
         let mut info = StepInfo::default();
@@ -272,6 +278,7 @@ impl Environment for Chain {
             observation: self.observe(next),
             reward: -1.0,
             terminal,
+            truncated: false,
             info,
         })
     }

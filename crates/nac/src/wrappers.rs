@@ -1,0 +1,280 @@
+//! Environment wrappers for tasks with real-vector observations and actions: online
+//! normalisation of unbounded observations ([`NormalisedObservations`]) and clipping of
+//! continuous actions to a box ([`ClippedActions`]).
+
+use rand::Rng;
+
+use crate::{Environment, NacError, Step};
+
+/// Running per-coordinate mean and variance (Welford's algorithm), and the normalisation
+/// z_k = (x_k - mean_k) / sqrt(var_k + 1e-8) clipped to [-clip, clip].
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RunningNormaliser {
+    count: f64,
+    mean: Vec<f64>,
+    /// The sum of squared deviations from the mean.
+    squares: Vec<f64>,
+    clip: f64,
+    frozen: bool,
+}
+
+impl RunningNormaliser {
+    /// A normaliser for observations of length `dim` >= 1 whose normalised values are clipped
+    /// to [-`clip`, `clip`] (`clip` > 0; [`NacError::InvalidFeatures`] otherwise).
+    pub fn new(dim: usize, clip: f64) -> Result<Self, NacError> {
+        if dim == 0 {
+            return Err(NacError::InvalidFeatures {
+                what: "dim",
+                reason: "a normaliser needs observations of at least one number".into(),
+            });
+        }
+        if !(clip > 0.0) {
+            return Err(NacError::InvalidFeatures {
+                what: "clip",
+                reason: format!("{clip} is not a positive bound"),
+            });
+        }
+        Ok(Self {
+            count: 0.0,
+            mean: vec![0.0; dim],
+            squares: vec![0.0; dim],
+            clip,
+            frozen: false,
+        })
+    }
+
+    /// Stops (or resumes) updating the statistics: frozen, the normalisation no longer
+    /// changes, so that a learned policy is evaluated under the map it learned with.
+    pub fn set_frozen(&mut self, frozen: bool) {
+        self.frozen = frozen;
+    }
+
+    /// The number of observations seen.
+    pub fn count(&self) -> f64 {
+        self.count
+    }
+
+    /// The running mean.
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    /// The running variance (zero before two observations).
+    pub fn variance(&self) -> Vec<f64> {
+        let n = self.count;
+        self.squares
+            .iter()
+            .map(|s| if n > 1.0 { s / n } else { 0.0 })
+            .collect()
+    }
+
+    /// The dimension.
+    pub fn dim(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// Adds `x` to the statistics unless frozen (a non-finite entry is left out of them)
+    /// and normalises it in place.
+    pub fn update_and_normalise(&mut self, x: &mut [f64]) {
+        if !self.frozen && x.iter().all(|v| v.is_finite()) {
+            self.count += 1.0;
+            for (k, &v) in x.iter().enumerate() {
+                let delta = v - self.mean[k];
+                self.mean[k] += delta / self.count;
+                self.squares[k] += delta * (v - self.mean[k]);
+            }
+        }
+        self.normalise(x);
+    }
+
+    /// Normalises `x` in place with the current statistics.
+    pub fn normalise(&self, x: &mut [f64]) {
+        let n = self.count;
+        for (k, v) in x.iter_mut().enumerate() {
+            let variance = if n > 1.0 { self.squares[k] / n } else { 1.0 };
+            *v = ((*v - self.mean[k]) / (variance + 1e-8).sqrt()).clamp(-self.clip, self.clip);
+        }
+    }
+}
+
+/// A task whose observations reach the learner normalised by a [`RunningNormaliser`], updated
+/// with every observation the task produces (unless frozen). The stored trajectories keep the
+/// encodings computed when they were collected, so the importance weights stay exact while
+/// the statistics move; only the meaning of theta drifts with them, slowly, as in the usual
+/// observation normalisation of deep RL libraries.
+pub struct NormalisedObservations<E> {
+    inner: E,
+    normaliser: RunningNormaliser,
+}
+
+impl<E> NormalisedObservations<E> {
+    /// `inner` with its observations normalised by `normaliser`.
+    pub fn new(inner: E, normaliser: RunningNormaliser) -> Self {
+        Self { inner, normaliser }
+    }
+
+    /// The normaliser.
+    pub fn normaliser(&self) -> &RunningNormaliser {
+        &self.normaliser
+    }
+
+    /// The normaliser, to freeze it.
+    pub fn normaliser_mut(&mut self) -> &mut RunningNormaliser {
+        &mut self.normaliser
+    }
+
+    /// The wrapped task.
+    pub fn inner(&self) -> &E {
+        &self.inner
+    }
+
+    /// The wrapped task.
+    pub fn inner_mut(&mut self) -> &mut E {
+        &mut self.inner
+    }
+}
+
+impl<E: Environment<Observation = Vec<f64>>> Environment for NormalisedObservations<E> {
+    type Observation = Vec<f64>;
+    type Action = E::Action;
+    type Error = E::Error;
+
+    fn start<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<Vec<f64>, E::Error> {
+        let mut x = self.inner.start(rng)?;
+        self.normaliser.update_and_normalise(&mut x);
+        Ok(x)
+    }
+
+    fn resume(&mut self) -> Option<Vec<f64>> {
+        let mut x = self.inner.resume()?;
+        self.normaliser.normalise(&mut x);
+        Some(x)
+    }
+
+    fn step<R: Rng + ?Sized>(
+        &mut self,
+        action: &E::Action,
+        rng: &mut R,
+    ) -> Result<Step<Vec<f64>>, E::Error> {
+        let mut step = self.inner.step(action, rng)?;
+        self.normaliser.update_and_normalise(&mut step.observation);
+        Ok(step)
+    }
+}
+
+/// A task with continuous actions bounded by a box: each action the learner hands it is
+/// clipped to [low, high] coordinate by coordinate before the wrapped task sees it. The
+/// learner keeps the unclipped action and its density (see
+/// [`LinearGaussian`](crate::LinearGaussian)).
+pub struct ClippedActions<E> {
+    inner: E,
+    low: Vec<f64>,
+    high: Vec<f64>,
+    clipped: Vec<f64>,
+}
+
+impl<E> ClippedActions<E> {
+    /// `inner` with its actions clipped to [`low`, `high`]: the same length, no NaN, and
+    /// low_k <= high_k (infinite bounds leave a coordinate unbounded);
+    /// [`NacError::InvalidFeatures`] otherwise.
+    pub fn new(inner: E, low: Vec<f64>, high: Vec<f64>) -> Result<Self, NacError> {
+        if low.len() != high.len() || low.is_empty() {
+            return Err(NacError::InvalidFeatures {
+                what: "action bounds",
+                reason: format!("low has {} entries and high {}", low.len(), high.len()),
+            });
+        }
+        if let Some(k) = (0..low.len()).find(|&k| !(low[k] <= high[k])) {
+            return Err(NacError::InvalidFeatures {
+                what: "action bounds",
+                reason: format!(
+                    "coordinate {k}: [{}, {}] is not an interval",
+                    low[k], high[k]
+                ),
+            });
+        }
+        let clipped = vec![0.0; low.len()];
+        Ok(Self {
+            inner,
+            low,
+            high,
+            clipped,
+        })
+    }
+
+    /// The wrapped task.
+    pub fn inner(&self) -> &E {
+        &self.inner
+    }
+}
+
+impl<E: Environment<Action = Vec<f64>>> Environment for ClippedActions<E> {
+    type Observation = E::Observation;
+    type Action = Vec<f64>;
+    type Error = E::Error;
+
+    fn start<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<E::Observation, E::Error> {
+        self.inner.start(rng)
+    }
+
+    fn resume(&mut self) -> Option<E::Observation> {
+        self.inner.resume()
+    }
+
+    fn step<R: Rng + ?Sized>(
+        &mut self,
+        action: &Vec<f64>,
+        rng: &mut R,
+    ) -> Result<Step<E::Observation>, E::Error> {
+        self.clipped.clear();
+        self.clipped.extend(
+            action
+                .iter()
+                .zip(self.low.iter().zip(&self.high))
+                .map(|(a, (l, h))| a.clamp(*l, *h)),
+        );
+        let clipped = std::mem::take(&mut self.clipped);
+        let step = self.inner.step(&clipped, rng);
+        self.clipped = clipped;
+        step
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normaliser_matches_the_batch_mean_and_variance() {
+        let data = [[1.0, 10.0], [2.0, 30.0], [4.0, 20.0], [5.0, -4.0]];
+        let mut n = RunningNormaliser::new(2, 10.0).unwrap();
+        for x in data {
+            n.update_and_normalise(&mut x.clone());
+        }
+        let mean0 = 3.0;
+        let var0 = (4.0 + 1.0 + 1.0 + 4.0) / 4.0;
+        assert!((n.mean()[0] - mean0).abs() < 1e-15);
+        assert!((n.variance()[0] - var0).abs() < 1e-12);
+        let mut x = [5.0, 14.0];
+        n.normalise(&mut x);
+        assert!((x[0] - 2.0 / (var0 + 1e-8f64).sqrt()).abs() < 1e-12);
+        n.set_frozen(true);
+        n.update_and_normalise(&mut [100.0, 100.0]);
+        assert_eq!(n.count(), 4.0, "frozen statistics do not move");
+        let mut far = [1e9, 0.0];
+        n.normalise(&mut far);
+        assert_eq!(far[0], 10.0, "clipped");
+        assert!(RunningNormaliser::new(0, 1.0).is_err());
+        assert!(RunningNormaliser::new(2, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn action_bounds_are_intervals() {
+        assert!(ClippedActions::new((), vec![-1.0], vec![1.0]).is_ok());
+        assert!(ClippedActions::new((), vec![-1.0], vec![1.0, 2.0]).is_err());
+        assert!(ClippedActions::new((), vec![1.0], vec![-1.0]).is_err());
+        assert!(ClippedActions::new((), vec![f64::NAN], vec![1.0]).is_err());
+        assert!(ClippedActions::new((), vec![f64::NEG_INFINITY], vec![f64::INFINITY]).is_ok());
+    }
+}
