@@ -62,10 +62,16 @@ fn control_steps(c: &mut Criterion) {
                 )
             },
         );
-        for (name, written) in [
-            ("bare_rapier_touched", false),
-            ("bare_rapier_written", true),
-        ] {
+        // The velocity-only access exists only in the patched rapier2d (`patched-rapier`).
+        let loops: &[(&str, bool)] = if cfg!(feature = "patched-rapier") {
+            &[
+                ("bare_rapier_touched", false),
+                ("bare_rapier_written", true),
+            ]
+        } else {
+            &[("bare_rapier_touched", false)]
+        };
+        for &(name, written) in loops {
             group.bench_with_input(BenchmarkId::new(name, substeps), &params, |b, p| {
                 b.iter_batched(
                     || bare(p, &walls),
@@ -75,6 +81,7 @@ fn control_steps(c: &mut Criterion) {
                             // Write every link's velocity as the servos and wheels do, through
                             // `&mut RigidBody` (touched) or the velocity-only access (written).
                             if written {
+                                #[cfg(feature = "patched-rapier")]
                                 w.write(&links);
                             } else {
                                 w.touch(&links);

@@ -2,7 +2,12 @@
 //! the same bodies, for counting instructions under `valgrind --tool=callgrind` (a count that,
 //! unlike wall time, does not depend on what else the machine is doing).
 //!
-//! `cargo run --release -p cpg-snake --example instruction_ratio -- env|bare|touched|written [n]`
+//! `cargo run --release -p cpg-snake --example instruction_ratio -- env|env-published|bare|touched|written [n]`
+//!
+//! `env-published` is the simulator writing its servos and wheels through rapier's `get_mut`,
+//! as a build without the `patched-rapier` feature does (the same trajectory). `written` needs
+//! the velocity-only access of the patched rapier2d (the `patched-rapier` feature, which this
+//! crate's examples have inside the workspace).
 
 #[path = "../benches/support/bare.rs"]
 mod bare;
@@ -16,8 +21,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let walls = bare::crank_walls();
     let params = SnakeParams::default();
     match which {
-        "env" => {
+        "env" | "env-published" => {
             let mut s = Snake::new(params, &walls, bare::start())?;
+            if which == "env-published" {
+                s.use_published_body_access();
+            }
             let mut acc = 0.0;
             for _ in 0..n {
                 let r = s.step(0)?;
@@ -42,7 +50,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let links = w.links();
             for _ in 0..n {
                 if which == "written" {
+                    #[cfg(feature = "patched-rapier")]
                     w.write(&links);
+                    #[cfg(not(feature = "patched-rapier"))]
+                    return Err("`written` needs the patched-rapier feature".into());
                 } else {
                     w.touch(&links);
                 }

@@ -3,7 +3,7 @@
 
 use crate::cpg::{Cpg, joint_targets};
 use crate::fingerprint::fingerprint;
-use crate::forces::{Drive, apply_forces};
+use crate::forces::{BodyAccess, Drive, apply_forces};
 use crate::geometry::{Point, Segment};
 use crate::params::MAX_LINKS;
 use crate::pose::{LinkPose, StartPose};
@@ -37,6 +37,10 @@ pub struct Snake {
     step: u64,
     contact: bool,
     fingerprint: u64,
+    /// How the servos and wheels write the links: the velocity-only access of the patched
+    /// rapier2d with the `patched-rapier` feature, `get_mut` otherwise (or when a test asks,
+    /// [`Snake::use_published_body_access`]).
+    access: BodyAccess,
 }
 
 impl std::fmt::Debug for Snake {
@@ -80,6 +84,7 @@ impl Snake {
             step: 0,
             contact: false,
             fingerprint,
+            access: BodyAccess::FASTEST,
         };
         snake.contact = snake.compute_contact();
         Ok(snake)
@@ -125,7 +130,7 @@ impl Snake {
             roll_dv: (p.rolling_friction * p.gravity * p.physics_dt()) as Real,
         };
         for _ in 0..p.substeps {
-            apply_forces(&mut self.world, targets, &drive);
+            apply_forces(&mut self.world, targets, &drive, self.access);
             self.world.step(&mut self.pipeline, &self.integration);
         }
         let omega = p.omega0 + action as f64 * p.delta_omega;
@@ -259,6 +264,24 @@ impl Snake {
         // independent of whatever ran in between.
         self.pipeline = PhysicsPipeline::new();
         Ok(())
+    }
+
+    /// Makes the servos and wheels write the links through `RigidBodySet::get_mut`, the access
+    /// of rapier2d as published, from the next step on, even in a build with the
+    /// `patched-rapier` feature, which otherwise writes through the patch's velocity-only
+    /// access. Not part of the API: it lets one build run both accesses side by side, to show
+    /// that they give the same trajectories bit for bit (`tests/body_access.rs`).
+    #[doc(hidden)]
+    pub fn use_published_body_access(&mut self) {
+        self.access = BodyAccess::Tracked;
+    }
+
+    /// Whether the servos and wheels write the links through the patch's velocity-only access
+    /// (true by default with the `patched-rapier` feature, never without it). Not part of the
+    /// API; see [`Snake::use_published_body_access`].
+    #[doc(hidden)]
+    pub fn uses_velocity_only_access(&self) -> bool {
+        self.access != BodyAccess::Tracked
     }
 
     fn check_state(&self) -> Result<(), SnakeError> {

@@ -4,7 +4,9 @@
 //! marking the body modified, and a non-finite write still quarantined before it spreads.
 //!
 //! Both tests run on the bare rapier world with the robot's ten jointed links in the crank
-//! walls, gliding up the corridor at 0.5 m/s.
+//! walls, gliding up the corridor at 0.5 m/s. They need the patched rapier2d, so they build
+//! only with the `patched-rapier` feature (which this crate's tests have inside the workspace).
+#![cfg(feature = "patched-rapier")]
 
 #[path = "../benches/support/bare.rs"]
 #[allow(dead_code)] // The benchmark's loops (`touch`, `write`) are not used here.

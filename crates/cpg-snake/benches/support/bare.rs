@@ -145,7 +145,8 @@ impl Bare {
     }
 
     /// Writes each of `links`' velocity back through rapier's velocity-only access, as the
-    /// servos and wheels do: rapier keeps its joint assembly.
+    /// servos and wheels do with the `patched-rapier` feature: rapier keeps its joint assembly.
+    #[cfg(feature = "patched-rapier")]
     pub fn write(&mut self, links: &[RigidBodyHandle]) {
         for &h in links {
             let mut rb = self
