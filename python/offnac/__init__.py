@@ -27,9 +27,9 @@ Example::
 
 from gymnasium.envs.registration import register, registry
 
-from . import critics
+from . import agents, critics
 from ._native import __version__
-from .envs import D_MAX, OBSERVATION_DIM, CrankCourseEnv, CrankCourseVectorEnv
+from .envs import D_MAX, OBSERVATION_DIM, CrankCourseEnv, CrankCourseVectorEnv, CrankCoursePaperEnv
 from .policies import THETA_AFTER, THETA_BEFORE, FlatCpgPolicy, HierarchicalCpgPolicy
 
 __all__ = [
@@ -39,10 +39,12 @@ __all__ = [
     "THETA_BEFORE",
     "CrankCourseEnv",
     "CrankCourseVectorEnv",
+    "CrankCoursePaperEnv",
     "FlatCpgPolicy",
     "HierarchicalCpgPolicy",
     "ENV_IDS",
     "__version__",
+    "agents",
     "critics",
 ]
 
@@ -62,3 +64,25 @@ for _env_id, _start in ENV_IDS.items():
             max_episode_steps=3000,
             kwargs={"start": _start},
         )
+
+# The paper's episode protocol: 3000-step episodes that the task itself truncates, continued
+# with reset(options={"continue": True}); no Gymnasium time limit.
+if "OffNac/CrankCoursePaper-v0" not in registry:
+    register(
+        id="OffNac/CrankCoursePaper-v0",
+        entry_point="offnac.envs:CrankCoursePaperEnv",
+        max_episode_steps=None,
+        kwargs={"experiment": "table1"},
+    )
+
+# The course with a learning signal for a standard agent: the first pass of the paper's
+# learned policy comes after about 13,000 steps, so one episode runs for 20,000 steps (a wall
+# contact still ends it with reward -1) and gives +1 per pass.
+if "OffNac/CrankCourseLong-v0" not in registry:
+    register(
+        id="OffNac/CrankCourseLong-v0",
+        entry_point="offnac.envs:CrankCourseEnv",
+        vector_entry_point="offnac.envs:CrankCourseVectorEnv",
+        max_episode_steps=20_000,
+        kwargs={"start": "first_straight", "pass_reward": 1.0},
+    )

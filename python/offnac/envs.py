@@ -60,6 +60,8 @@ class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
     """The snake robot of the paper's section 4 in the crank course (figure 3).
 
     Args:
+        pass_reward: reward added for each pass through the exit (0 in the paper; 1 for
+            ``OffNac/CrankCourseLong-v0``).
         start: ``"first_straight"`` (experiments 4.1-4.2: head at x ~ U[-0.4, 0.4], y = -1.37)
             or ``"two_sections"`` (experiment 4.3: half in the first straight, half in the
             horizontal section).
@@ -81,8 +83,14 @@ class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
         render_mode: str | None = None,
         width: int = RENDER_WIDTH,
         height: int = RENDER_HEIGHT,
+        pass_reward: float = 0.0,
     ) -> None:
         _check_render_mode(render_mode, self.metadata["render_modes"])
+        pass_reward = float(pass_reward)
+        if not np.isfinite(pass_reward):
+            raise ValueError(f"pass_reward must be finite, got {pass_reward}")
+        self.pass_reward = pass_reward
+        self._passes = 0
         self._core = _native.CrankCore(start)
         self.start = start
         self.render_mode = render_mode
@@ -96,13 +104,18 @@ class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Starts an episode from a start state drawn with :attr:`np_random`."""
         super().reset(seed=seed)
+        self._passes = 0
         return self._core.reset(int(self.np_random.integers(_SEED_HIGH)))
 
     def step(
         self, action: np.int64 | int
     ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """One control step (2 ms of simulated time): (obs, reward, terminated, truncated, info)."""
-        return self._core.step(int(action))
+        observation, reward, terminated, truncated, info = self._core.step(_action_index(action))
+        if self.pass_reward and info["passes"] > self._passes:
+            reward += self.pass_reward * (info["passes"] - self._passes)
+        self._passes = info["passes"]
+        return observation, reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """The course and the robot as an H x W x 3 uint8 array (``render_mode="rgb_array"``)."""
@@ -143,8 +156,13 @@ class CrankCourseVectorEnv(VectorEnv):
         render_mode: str | None = None,
         width: int = RENDER_WIDTH,
         height: int = RENDER_HEIGHT,
+        pass_reward: float = 0.0,
     ) -> None:
         _check_render_mode(render_mode, self.metadata["render_modes"])
+        pass_reward = float(pass_reward)
+        if not np.isfinite(pass_reward):
+            raise ValueError(f"pass_reward must be finite, got {pass_reward}")
+        self.pass_reward = pass_reward
         if max_episode_steps is not None and max_episode_steps < 0:
             # gymnasium.make's convention: -1 means no time limit.
             max_episode_steps = None
@@ -165,6 +183,7 @@ class CrankCourseVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._no_seeds = np.zeros(self.num_envs, dtype=np.uint64)
+        self._passes = np.zeros(self.num_envs, dtype=np.int64)
 
     def reset(
         self,
@@ -192,6 +211,7 @@ class CrankCourseVectorEnv(VectorEnv):
         actions = np.zeros(self.num_envs, dtype=np.int64)
         observations, _, _, _, info = self._core.step(actions, task_seeds, everyone)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._passes = np.asarray(info["passes"], dtype=np.int64).copy()
         return observations, info
 
     def step(
@@ -212,6 +232,11 @@ class CrankCourseVectorEnv(VectorEnv):
                 seeds[i] = self._rng(int(i)).integers(_SEED_HIGH)
         result = self._core.step(actions.astype(np.int64, copy=False), seeds, mask)
         self._autoreset = result[2] | result[3]
+        if self.pass_reward:
+            passes = np.asarray(result[4]["passes"], dtype=np.int64)
+            new = np.where(mask, 0, np.maximum(passes - self._passes, 0))
+            self._passes = passes.copy()
+            result = (result[0], result[1] + self.pass_reward * new, *result[2:])
         return result
 
     def _rng(self, i: int) -> np.random.Generator:
@@ -229,3 +254,75 @@ class CrankCourseVectorEnv(VectorEnv):
         return tuple(
             self._core.render(i, self.width, self.height) for i in range(self.num_envs)
         )
+
+
+class CrankCoursePaperEnv(gym.Env[np.ndarray, np.int64]):
+    """The crank course under the paper's episode protocol (``OffNac/CrankCoursePaper-v0``).
+
+    One Gymnasium episode is one episode of the paper's experiments (section 4.1): at most
+    3000 control steps (then ``truncated``), a wall contact ends it (``terminated``, reward
+    -1), a pass (reward 0; ``info["passed"]``) puts the robot back at a start state inside the
+    episode. ``reset(options={"continue": True})`` continues from where the last episode
+    stopped, as the paper does, unless it ended at a wall or the task judged the robot stuck
+    (less than 5 cm of progress in the episode): then it begins at a start state, and
+    ``info["continued"]`` says which. :meth:`can_continue` tells beforehand.
+
+    The start-state generator is made once, by the reset that passes a ``seed`` (the first
+    reset without one draws it from :attr:`np_random`), and kept across episodes, as a
+    reproduction keeps it; ``experiment`` picks the task of ``"table1"`` (the default),
+    ``"table2"`` or ``"table4"``. ``info["raw"]`` is (Lambda, d, nu) in float64.
+    """
+
+    metadata = {"render_modes": [], "render_fps": 50}
+
+    def __init__(self, experiment: str = "table1") -> None:
+        self._core = _native.CrankPaperCore(experiment)
+        self.experiment = experiment
+        self.observation_space = observation_space()
+        self.action_space = spaces.Discrete(2)
+        self._has_task = False
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Begins an episode (continuing the last with ``options={"continue": True}``)."""
+        options = dict(options or {})
+        unknown = set(options) - {"continue"}
+        if unknown:
+            raise ValueError(f"options: unknown keys {sorted(unknown)}; the only option is 'continue'")
+        continue_ = options.get("continue", False)
+        if not isinstance(continue_, (bool, np.bool_)):
+            raise ValueError(f"options['continue'] must be True or False, got {continue_!r}")
+        task_seed: int | None
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+            super().reset(seed=int(seed))
+            # The seed is the task's own, so that a reproduction's task seed gives its run.
+            task_seed = int(seed) % 2**64
+        elif not self._has_task:
+            super().reset()
+            task_seed = int(self.np_random.integers(_SEED_HIGH))
+        else:
+            task_seed = None
+        self._has_task = True
+        return self._core.reset(task_seed, bool(continue_))
+
+    def can_continue(self) -> bool:
+        """Whether ``reset(options={"continue": True})`` would continue the last episode."""
+        return bool(self._core.can_continue())
+
+    def step(
+        self, action: np.int64 | int
+    ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """One control step: (obs, reward, terminated, truncated, info)."""
+        return self._core.step(_action_index(action))
+
+
+def _action_index(action: Any) -> int:
+    """An action as 0 or 1: an integer (Python or numpy), never a float or a string."""
+    if isinstance(action, np.ndarray) and action.shape == ():
+        action = action.item()
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+        raise ValueError(f"invalid action {action!r}: the action must be the integer 0 or 1")
+    return int(action)

@@ -29,7 +29,7 @@ impl RunningNormaliser {
                 reason: "a normaliser needs observations of at least one number".into(),
             });
         }
-        if !(clip > 0.0) {
+        if clip.is_nan() || clip <= 0.0 {
             return Err(NacError::InvalidFeatures {
                 what: "clip",
                 reason: format!("{clip} is not a positive bound"),
@@ -67,6 +67,46 @@ impl RunningNormaliser {
             .iter()
             .map(|s| if n > 1.0 { s / n } else { 0.0 })
             .collect()
+    }
+
+    /// Restores statistics saved with [`RunningNormaliser::count`],
+    /// [`RunningNormaliser::mean`] and [`RunningNormaliser::variance`]: `mean` and `variance`
+    /// of this normaliser's dimension, finite, the variance non-negative and the count a
+    /// non-negative whole number ([`NacError::InvalidFeatures`] otherwise).
+    pub fn restore(&mut self, count: f64, mean: &[f64], variance: &[f64]) -> Result<(), NacError> {
+        let d = self.dim();
+        let bad = |reason: String| {
+            Err(NacError::InvalidFeatures {
+                what: "normaliser state",
+                reason,
+            })
+        };
+        if mean.len() != d || variance.len() != d {
+            return bad(format!(
+                "mean and variance need {d} entries, got {} and {}",
+                mean.len(),
+                variance.len()
+            ));
+        }
+        if !(count >= 0.0 && count.is_finite() && count.fract() == 0.0) {
+            return bad(format!(
+                "the count {count} is not a whole number of observations"
+            ));
+        }
+        if let Some(k) = (0..d)
+            .find(|&k| !(mean[k].is_finite() && variance[k].is_finite() && variance[k] >= 0.0))
+        {
+            return bad(format!(
+                "coordinate {k}: mean {} and variance {} are not a mean and a variance",
+                mean[k], variance[k]
+            ));
+        }
+        self.count = count;
+        self.mean.copy_from_slice(mean);
+        for (s, v) in self.squares.iter_mut().zip(variance) {
+            *s = v * count;
+        }
+        Ok(())
     }
 
     /// The dimension.
@@ -185,7 +225,9 @@ impl<E> ClippedActions<E> {
                 reason: format!("low has {} entries and high {}", low.len(), high.len()),
             });
         }
-        if let Some(k) = (0..low.len()).find(|&k| !(low[k] <= high[k])) {
+        if let Some(k) =
+            (0..low.len()).find(|&k| low[k].is_nan() || high[k].is_nan() || low[k] > high[k])
+        {
             return Err(NacError::InvalidFeatures {
                 what: "action bounds",
                 reason: format!(

@@ -17,8 +17,10 @@
 //! holds no learning, physics or numerics of its own: it converts arrays and errors and
 //! releases the GIL.
 
+pub mod agent;
 pub mod critics;
 pub mod env;
+pub mod paper;
 pub mod policy;
 mod render;
 mod shares;
@@ -32,7 +34,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::CrankVectorCore>()?;
     m.add_class::<policy::NativePolicy>()?;
     m.add_class::<critics::NativeCritic>()?;
+    m.add_class::<agent::NativeAgent>()?;
+    m.add_class::<paper::CrankPaperCore>()?;
     m.add_function(wrap_pyfunction!(env::rust_step_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(agent::rust_paper_run_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(env::rust_vector_seconds, m)?)?;
     m.add("OBSERVATION_DIM", env::OBSERVATION_DIM)?;
     m.add("D_MAX", env::D_MAX)?;

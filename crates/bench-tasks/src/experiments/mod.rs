@@ -21,7 +21,7 @@ pub use catalogue::{
     SWEEP_SEED_STREAM, Scale, TUNE_SEED_STREAM, run_seed,
 };
 pub use diagnostics::{layer_of_block, max_abs_leaf_coefficient};
-pub use runner::{ExperimentError, RunOutcome, run};
+pub use runner::{ExperimentError, RunOutcome, RunStart, run, run_start};
 pub use settings::{
     DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_DELTA, DEFAULT_GAMMA, FAITHFUL_ALPHA, FAITHFUL_DAMPING,
     FAITHFUL_DELTA, InitialTheta, LearnerSettings, MethodSettings, PolicyForm, Profile,

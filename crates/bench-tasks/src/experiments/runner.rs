@@ -44,6 +44,31 @@ pub struct RunOutcome {
     pub success: bool,
 }
 
+/// What a run draws from its run seed before its first episode, for a driver of its own
+/// (the Python agent, which steps the task from Python): theta_0, the seed of the task's
+/// start states and the learner's random-number generator. A driver that builds the task with
+/// `settings.task` and `task_seed`, the learner from `settings.learner` and `theta0`, and
+/// runs its episodes with `learner_rng`, computes the same run as [`run`].
+#[derive(Debug, Clone)]
+pub struct RunStart {
+    /// theta_0.
+    pub theta0: Vec<f64>,
+    /// The seed of the task's start-state generator.
+    pub task_seed: u64,
+    /// The learner's random numbers (behaviour parameters, actions).
+    pub learner_rng: ChaCha8Rng,
+}
+
+/// The start of run `seed` of `settings` (see [`RunStart`]).
+pub fn run_start(settings: &MethodSettings, seed: u64) -> RunStart {
+    let (mut theta_rng, task_seed, learner_rng, _, _) = derive_seeds(seed);
+    RunStart {
+        theta0: initial_theta(settings.policy, settings.initial, &mut theta_rng),
+        task_seed,
+        learner_rng,
+    }
+}
+
 /// The seeds one run draws from its run seed: theta_0, the task's start states, the
 /// learner's random numbers, the test.
 fn derive_seeds(seed: u64) -> (ChaCha8Rng, u64, ChaCha8Rng, u64, ChaCha8Rng) {
