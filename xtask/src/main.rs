@@ -128,8 +128,9 @@ struct RunArgs {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run every test of the project: Rust, Python, the browser and Slurm, in that order (or
-    /// only the stages named). This is the README's test command; `.ci/run` runs it.
+    /// Run every test of the project: Rust, the downstream crates, Python, the browser and
+    /// Slurm, in that order (or only the stages named). This is the README's test command;
+    /// `.ci/run` runs it.
     Test {
         /// Stages to run (default: all, in order).
         #[arg(value_enum)]

@@ -1,7 +1,8 @@
 //! `cargo xtask test`: every test of the project, in stages. The Rust stage is
 //! `cargo test --workspace --release`; the other stages are scripts under `scripts/` that set
-//! up what they need on a fresh machine (a Python virtual environment under `target/`, a
-//! headless Chromium) and start and stop their own services.
+//! up what they need on a fresh machine (a workspace of downstream crates with its own target
+//! folder, a Python virtual environment under `target/`, a headless Chromium) and start and
+//! stop their own services.
 
 use std::path::Path;
 use std::process::Command;
@@ -15,6 +16,9 @@ use clap::ValueEnum;
 pub enum Stage {
     /// `cargo test --workspace --release`: unit, property, integration and doc tests.
     Rust,
+    /// `scripts/test-downstream.sh`: each library crate as a dependency of a crate outside the
+    /// workspace, against published dependencies only, and `cargo package` of all five.
+    Downstream,
     /// `scripts/test-python.sh`: the Python package (Gymnasium environment, numpy critics).
     Python,
     /// `scripts/test-browser.sh`: the replay page in headless Chromium.
@@ -26,11 +30,18 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in the order they run.
-    pub const ALL: [Stage; 4] = [Stage::Rust, Stage::Python, Stage::Browser, Stage::Slurm];
+    pub const ALL: [Stage; 5] = [
+        Stage::Rust,
+        Stage::Downstream,
+        Stage::Python,
+        Stage::Browser,
+        Stage::Slurm,
+    ];
 
     fn name(self) -> &'static str {
         match self {
             Stage::Rust => "rust",
+            Stage::Downstream => "downstream",
             Stage::Python => "python",
             Stage::Browser => "browser",
             Stage::Slurm => "slurm",
@@ -49,6 +60,7 @@ impl Stage {
                 c.args(["test", "--workspace", "--release"]);
                 c
             }
+            Stage::Downstream => script("test-downstream.sh"),
             Stage::Python => script("test-python.sh"),
             Stage::Browser => script("test-browser.sh"),
             Stage::Slurm => script("test-slurm.sh"),
