@@ -75,7 +75,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     steps = 20_000 if args.quick else 100_000
-    episodes = 3 if args.quick else 10
+    episodes = 3 if args.quick else 30
     repeats = 1 if args.quick else args.repeats
     seed = 1
 

@@ -172,7 +172,7 @@ class _Agent:
         bar = _Progress(int(total_timesteps)) if progress_bar else None
         start = self.num_timesteps
         while self.num_timesteps < target:
-            record = self._native.run_episode(self.env, target - self.num_timesteps)
+            record = self._native.run_episode(self._stepped(), target - self.num_timesteps)
             record["timesteps"] = self.num_timesteps
             self.log.append(record)
             if bar is not None:
@@ -191,7 +191,7 @@ class _Agent:
         if self.env is None:
             raise ValueError("env: this agent has no environment; load it with env=...")
         for _ in range(int(episodes)):
-            record = self._native.run_episode(self.env, 2**62)
+            record = self._native.run_episode(self._stepped(), 2**62)
             record["timesteps"] = self.num_timesteps
             self.log.append(record)
         return self
@@ -206,13 +206,25 @@ class _Agent:
         (made when ``env`` is None) with the paper's continuation of episodes. Its
         :meth:`learn_episodes` computes, episode by episode, the theta that ``cargo xtask
         reproduce table1`` computes for the run with that seed."""
+        from .envs import CrankCoursePaperEnv
+
         native = _native.NativeAgent.paper(method, int(seed), profile)
         if env is None:
             env = gym.make("offnac:OffNac/CrankCoursePaper-v0")
+        if not isinstance(env.unwrapped, CrankCoursePaperEnv):
+            raise ValueError(f"env: the paper's run needs OffNac/CrankCoursePaper-v0, got {env}")
         agent = cls(None, seed=int(seed), _native_agent=native, _spaces=(env.observation_space, env.action_space))
         agent.env = env
         agent.method = method
         return agent
+
+    def _stepped(self) -> Any:
+        """The environment the learner steps: the paper's crank course without Gymnasium's
+        checking wrappers (its own class checks every call; it has no time limit to keep),
+        through its lean ``step_raw``; any other environment as it was given."""
+        if getattr(self, "method", None) is not None:
+            return self.env.unwrapped
+        return self.env
 
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False

@@ -277,6 +277,10 @@ class CrankCoursePaperEnv(gym.Env[np.ndarray, np.int64]):
 
     def __init__(self, experiment: str = "table1") -> None:
         self._core = _native.CrankPaperCore(experiment)
+        #: One control step for a learner that reads the paper's observation: (Lambda, d, nu,
+        #: reward, terminated, truncated, contact, passed), without the Gymnasium observation
+        #: and info dict (what ``OffNAC.paper`` calls).
+        self.step_raw = self._core.step_raw
         self.experiment = experiment
         self.observation_space = observation_space()
         self.action_space = spaces.Discrete(2)

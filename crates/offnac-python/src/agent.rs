@@ -878,6 +878,25 @@ impl GymTask<'_> {
         }
     }
 
+    /// `env.step_raw(action)` of the paper's crank course, parsed.
+    fn call_step_raw(&mut self, action: usize) -> PyResult<Parsed> {
+        let out = Python::attach(|py| -> PyResult<_> {
+            self.env
+                .bind(py)
+                .call_method1("step_raw", (action,))?
+                .extract::<(f64, f64, f64, f64, bool, bool, bool, bool)>()
+        })?;
+        let (lambda, d, nu, reward, terminated, truncated, collision, success) = out;
+        *self.state_steps += 1;
+        Ok(Parsed {
+            observation: vec![lambda, d, nu],
+            reward,
+            terminated,
+            truncated,
+            info: StepInfo { collision, success },
+        })
+    }
+
     fn start_generic(&mut self) -> PyResult<Vec<f64>> {
         let mut x = self.reset(false, false)?;
         *self.env_return = 0.0;
@@ -992,7 +1011,7 @@ impl nac::Environment for Paper<'_, '_> {
         action: &usize,
         _: &mut R,
     ) -> PyResult<Step<CpgObservation>> {
-        let parsed = self.0.call_step(Action::Discrete(*action), true)?;
+        let parsed = self.0.call_step_raw(*action)?;
         let observation = cpg(&parsed.observation);
         let terminal = parsed.terminated;
         // The task's own length is the learner's T: the learner stops there by its step

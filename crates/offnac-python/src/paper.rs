@@ -122,6 +122,36 @@ impl CrankPaperCore {
             info,
         ))
     }
+
+    /// [`CrankPaperCore::step`] without the Gymnasium observation and the info dict, for a
+    /// learner that reads the paper's observation: (Lambda, d, nu, reward, terminated,
+    /// truncated, contact, passed).
+    #[allow(clippy::type_complexity)]
+    fn step_raw(&mut self, action: i64) -> PyResult<(f64, f64, f64, f64, bool, bool, bool, bool)> {
+        let action = usize::try_from(action).map_err(|_| {
+            PyValueError::new_err(format!(
+                "invalid action {action}: the action must be 0 (omega0) or 1 (impulse)"
+            ))
+        })?;
+        let task = self
+            .task
+            .as_mut()
+            .ok_or_else(|| task_error(TaskError::NoEpisode))?;
+        let out = task.step(action).map_err(task_error)?;
+        let terminated = out.end == Some(EpisodeEnd::Crash);
+        self.terminated = terminated;
+        let o = &out.observation;
+        Ok((
+            o.lambda,
+            o.d,
+            o.nu,
+            out.reward,
+            terminated,
+            out.end == Some(EpisodeEnd::Length),
+            out.contact,
+            out.passed,
+        ))
+    }
 }
 
 impl CrankPaperCore {
