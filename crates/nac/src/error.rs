@@ -187,6 +187,16 @@ pub enum NacError {
         /// The value returned.
         sigma: f64,
     },
+    /// A recorded trajectory handed to
+    /// [`Trajectory::from_recorded`](crate::Trajectory::from_recorded) gives a sigma that is
+    /// negative or not finite.
+    #[error("recorded trajectory of episode {episode}: sigma = {sigma} must be finite and >= 0")]
+    InvalidRecordedSigma {
+        /// The episode it reports.
+        episode: usize,
+        /// Its sigma.
+        sigma: f64,
+    },
     /// A start-weight rule wrote a negative or non-finite g_t.
     #[error("episode {episode}, step {step}: start weight g = {value} must be finite and >= 0")]
     InvalidStartWeight {

@@ -20,9 +20,15 @@ use crate::{Action, NacError};
 /// keeps encodings, so recomputing rho and the compatible features at a new theta (Algorithm 2,
 /// lines 15-18) costs no basis evaluations.
 ///
-/// Methods are called with slices of the documented lengths; a wrong length is a programmer
-/// error inside the learner and may panic. The learner checks theta's length once, at
-/// construction.
+/// # Panics
+///
+/// The plain methods are the learners' hot loops: they are called with slices of the
+/// documented lengths, after the learner checked theta once at construction, and an
+/// implementation may panic on a wrong length (a slice index out of range) or return a
+/// meaningless number for a NaN. Inputs from outside a learner go through the checked twins,
+/// which return [`NacError`] instead: [`Policy::checked_log_probability`],
+/// [`Policy::checked_compatible_features`], [`Policy::checked_compatible_features_batch`]
+/// and [`Policy::checked_sample`].
 pub trait Policy {
     /// What the environment hands the policy at each step.
     type Observation;
@@ -134,9 +140,109 @@ pub trait Policy {
     }
 
     /// Draws an action a ~ pi_theta(. | s) (Algorithm 2, line 6). A discrete policy may
-    /// implement it with [`sample_discrete`].
+    /// implement it with [`sample_discrete`]. Unchecked (see the trait's `# Panics`): with a
+    /// NaN in theta or the encoding the result is no draw from any distribution.
     fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R)
     -> Self::Action;
+
+    /// [`Policy::sample`] for inputs from outside a learner: theta and the encoding are
+    /// checked as by [`Policy::checked_log_probability`] ([`NacError::PolicyCall`],
+    /// [`NacError::NonFiniteTheta`], [`NacError::NonFiniteFeature`]), and a drawn action that
+    /// does not belong to the policy (a NaN mean that escaped the checks) is
+    /// [`NacError::PolicyAction`].
+    fn checked_sample<R: Rng + ?Sized>(
+        &self,
+        theta: &[f64],
+        encoding: &[f64],
+        rng: &mut R,
+    ) -> Result<Self::Action, NacError> {
+        check_inputs(self, theta, Some(encoding))?;
+        let action = self.sample(theta, encoding, rng);
+        action
+            .check(self.action_count())
+            .map_err(|reason| NacError::PolicyAction { reason })?;
+        Ok(action)
+    }
+
+    /// [`Policy::compatible_features_batch`] for inputs from outside a learner: theta and
+    /// every encoding checked as by [`Policy::checked_log_probability`], every action as by
+    /// [`Action::check`], the block inside the parameters, `encodings` of T rows,
+    /// `features` of T x `block.len()` and `log_probabilities` of T entries for the T
+    /// actions; a non-finite result is [`NacError::PolicyValue`].
+    fn checked_compatible_features_batch(
+        &self,
+        theta: &[f64],
+        encodings: &[f64],
+        actions: &[Self::Action],
+        block: Range<usize>,
+        features: &mut [f64],
+        log_probabilities: &mut [f64],
+    ) -> Result<(), NacError> {
+        let (e, t_len) = (self.encoding_dim(), actions.len());
+        let n = self.parameter_dim();
+        if block.start >= block.end || block.end > n {
+            return Err(NacError::InvalidBlock {
+                start: block.start,
+                end: block.end,
+                parameter_dim: n,
+            });
+        }
+        let length = |what, expected: Option<usize>, found: usize| match expected {
+            Some(expected) if expected == found => Ok(()),
+            expected => Err(NacError::PolicyCall {
+                what,
+                expected: expected.unwrap_or(usize::MAX),
+                found,
+            }),
+        };
+        length(
+            "the length of the encodings (T rows)",
+            t_len.checked_mul(e),
+            encodings.len(),
+        )?;
+        length(
+            "the length of the feature buffer (T x block)",
+            t_len.checked_mul(block.len()),
+            features.len(),
+        )?;
+        length(
+            "the length of the log-probability buffer",
+            Some(t_len),
+            log_probabilities.len(),
+        )?;
+        check_inputs(self, theta, None)?;
+        for (t, action) in actions.iter().enumerate() {
+            check_inputs(self, theta, Some(&encodings[t * e..(t + 1) * e]))?;
+            action
+                .check(self.action_count())
+                .map_err(|reason| NacError::PolicyAction {
+                    reason: format!("step {t}: {reason}"),
+                })?;
+        }
+        self.compatible_features_batch(
+            theta,
+            encodings,
+            actions,
+            block,
+            features,
+            log_probabilities,
+        );
+        if let Some(t) = (0..t_len).find(|&t| {
+            !log_probabilities[t].is_finite() && log_probabilities[t] != f64::NEG_INFINITY
+        }) {
+            return Err(NacError::PolicyValue {
+                action: actions[t].describe(),
+                value: log_probabilities[t],
+            });
+        }
+        if features.iter().any(|f| !f.is_finite()) {
+            return Err(NacError::PolicyValue {
+                action: "(a step of the batch)".into(),
+                value: f64::NAN,
+            });
+        }
+        Ok(())
+    }
 
     /// log pi_theta(a_t | s_t) for a whole trajectory: `encodings` is T x
     /// [`Policy::encoding_dim`] row by row, `actions` and `log_probabilities` have length T.
@@ -230,6 +336,18 @@ fn check_call<P: Policy + ?Sized>(
     encoding: &[f64],
     action: &P::Action,
 ) -> Result<(), NacError> {
+    check_inputs(policy, theta, Some(encoding))?;
+    action
+        .check(policy.action_count())
+        .map_err(|reason| NacError::PolicyAction { reason })
+}
+
+/// theta and, when given, one encoding.
+fn check_inputs<P: Policy + ?Sized>(
+    policy: &P,
+    theta: &[f64],
+    encoding: Option<&[f64]>,
+) -> Result<(), NacError> {
     let expect = |what, expected: usize, found: usize| {
         if expected == found {
             Ok(())
@@ -242,20 +360,20 @@ fn check_call<P: Policy + ?Sized>(
         }
     };
     expect("the length of theta", policy.parameter_dim(), theta.len())?;
-    expect(
-        "the length of the encoding",
-        policy.encoding_dim(),
-        encoding.len(),
-    )?;
-    action
-        .check(policy.action_count())
-        .map_err(|reason| NacError::PolicyAction { reason })?;
     if let Some(index) = theta.iter().position(|t| !t.is_finite()) {
         return Err(NacError::NonFiniteTheta {
             index,
             value: theta[index],
         });
     }
+    let Some(encoding) = encoding else {
+        return Ok(());
+    };
+    expect(
+        "the length of the encoding",
+        policy.encoding_dim(),
+        encoding.len(),
+    )?;
     if encoding.iter().any(|v| !v.is_finite()) {
         return Err(NacError::NonFiniteFeature {
             episode: 0,

@@ -184,7 +184,7 @@ impl<A: Action> Trajectory<A> {
             });
         }
         if !(recorded.sigma.is_finite() && recorded.sigma >= 0.0) {
-            return Err(NacError::InvalidSigma {
+            return Err(NacError::InvalidRecordedSigma {
                 episode,
                 sigma: recorded.sigma,
             });

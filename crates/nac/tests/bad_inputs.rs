@@ -1,4 +1,4 @@
-//! The library edges (issue 14): shapes and values a user may pass to nac's public API return
+//! The library edges: shapes and values a user may pass to nac's public API return
 //! a typed error, never a panic or a silent NaN. `docs/reliability.md` lists what was tried.
 
 use nac::{
@@ -245,6 +245,243 @@ proptest! {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         if draw_behaviour(&theta, sigma, &mut rng, &mut xi).is_ok() {
             prop_assert!(xi.iter().all(|x| x.is_finite()), "{xi:?}");
+        }
+    }
+}
+
+#[test]
+fn a_long_observation_is_refused_not_cut() {
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    match off_nac(3).run_episode(&mut Vectors { len: 5, t: 0 }, &mut rng) {
+        Err(e @ NacError::InvalidObservation { step: 0, .. }) => {
+            assert!(e.to_string().contains("5 numbers"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn recorded_trajectories_refuse_a_nan_behaviour_theta_and_sigma() {
+    let policy = LinearSoftmax::new(2, 1).unwrap();
+    let good = RecordedTrajectory {
+        episode: 4,
+        behaviour_theta: &[0.5],
+        sigma: 0.1,
+        encodings: &[1.0, 1.0],
+        actions: &[0, 1],
+        behaviour_log_probabilities: None,
+        value_features: &[1.0, 1.0, 1.0],
+        rewards: &[0.0, 1.0],
+        info: None,
+        end: nac::EpisodeEnd::Truncated,
+    };
+    assert!(Trajectory::from_recorded(&good, &policy).is_ok());
+    let nan_theta = RecordedTrajectory {
+        behaviour_theta: &[f64::NAN],
+        ..good
+    };
+    assert!(matches!(
+        Trajectory::from_recorded(&nan_theta, &policy),
+        Err(NacError::NonFiniteTheta { index: 0, .. })
+    ));
+    let nan_sigma = RecordedTrajectory {
+        sigma: f64::NAN,
+        ..good
+    };
+    match Trajectory::from_recorded(&nan_sigma, &policy) {
+        Err(e @ NacError::InvalidRecordedSigma { episode: 4, .. }) => {
+            assert!(e.to_string().contains("recorded trajectory"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn checked_sampling_refuses_what_the_unchecked_one_cannot_see() {
+    let softmax = LinearSoftmax::new(3, 2).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    let x = [1.0, -1.0];
+    assert!(matches!(
+        softmax.checked_sample(&[f64::NAN, 0.0, 0.0, 0.0], &x, &mut rng),
+        Err(NacError::NonFiniteTheta { index: 0, .. })
+    ));
+    assert!(matches!(
+        softmax.checked_sample(&[0.0; 3], &x, &mut rng),
+        Err(NacError::PolicyCall { .. })
+    ));
+    assert!(matches!(
+        softmax.checked_sample(&[0.0; 4], &[1.0], &mut rng),
+        Err(NacError::PolicyCall { .. })
+    ));
+    let a = softmax
+        .checked_sample(&[0.1, 0.2, 0.3, 0.4], &x, &mut rng)
+        .unwrap();
+    assert!(a < 3);
+    let gaussian = nac::LinearGaussian::new(2, 2).unwrap();
+    let theta = gaussian.initial_theta(0.5).unwrap();
+    let draw = gaussian.checked_sample(&theta, &x, &mut rng).unwrap();
+    assert_eq!(draw.len(), 2);
+    assert!(matches!(
+        gaussian.checked_sample(&theta[..5], &x, &mut rng),
+        Err(NacError::PolicyCall { .. })
+    ));
+}
+
+#[test]
+fn gaussian_calls_check_the_action_and_allow_densities_above_one() {
+    let gaussian = nac::LinearGaussian::new(2, 1).unwrap();
+    let narrow = gaussian.initial_theta(1e-3).unwrap();
+    let x = [1.0];
+    // A density of width 1e-3 exceeds one at its mean: log pi > 0 is a valid value here.
+    let at_mean = gaussian
+        .checked_log_probability(&narrow, &x, &vec![0.0, 0.0])
+        .unwrap();
+    assert!(at_mean > 0.0, "{at_mean}");
+    for bad in [
+        vec![0.0],
+        vec![0.0, 0.0, 0.0],
+        vec![0.0, f64::NAN],
+        vec![f64::INFINITY, 0.0],
+    ] {
+        assert!(matches!(
+            gaussian.checked_log_probability(&narrow, &x, &bad),
+            Err(NacError::PolicyAction { .. })
+        ));
+    }
+    assert!(matches!(
+        nac::LinearGaussian::new(0, 3),
+        Err(NacError::InvalidPolicyShape { .. })
+    ));
+    assert!(matches!(
+        nac::LinearGaussian::new(2, usize::MAX),
+        Err(NacError::InvalidPolicyShape { .. })
+    ));
+    for std in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e-320] {
+        assert!(
+            gaussian.initial_theta(std).is_err() || std == 1e-320,
+            "{std}"
+        );
+    }
+}
+
+#[test]
+fn the_checked_batch_refuses_every_wrong_length_and_agrees_with_the_steps() {
+    let p = LinearSoftmax::new(3, 2).unwrap();
+    let theta = [0.3, -0.2, 0.1, 0.5];
+    let encodings = [1.0, 0.5, -1.0, 2.0];
+    let actions = [0usize, 2];
+    let mut features = vec![0.0; 8];
+    let mut log_p = vec![0.0; 2];
+    p.checked_compatible_features_batch(
+        &theta,
+        &encodings,
+        &actions,
+        0..4,
+        &mut features,
+        &mut log_p,
+    )
+    .unwrap();
+    for t in 0..2 {
+        let mut one = vec![0.0; 4];
+        let l = p
+            .checked_compatible_features(
+                &theta,
+                &encodings[2 * t..2 * t + 2],
+                &actions[t],
+                0..4,
+                &mut one,
+            )
+            .unwrap();
+        assert_eq!(l, log_p[t]);
+        assert_eq!(one, features[4 * t..4 * t + 4]);
+    }
+    let call = |enc: &[f64], acts: &[usize], block: std::ops::Range<usize>, f: usize, l: usize| {
+        p.checked_compatible_features_batch(
+            &theta,
+            enc,
+            acts,
+            block,
+            &mut vec![0.0; f],
+            &mut vec![0.0; l],
+        )
+    };
+    assert!(matches!(
+        call(&encodings[..3], &actions, 0..4, 8, 2),
+        Err(NacError::PolicyCall { .. })
+    ));
+    assert!(matches!(
+        call(&encodings, &actions, 0..4, 7, 2),
+        Err(NacError::PolicyCall { .. })
+    ));
+    assert!(matches!(
+        call(&encodings, &actions, 0..4, 8, 3),
+        Err(NacError::PolicyCall { .. })
+    ));
+    assert!(matches!(
+        call(&encodings, &[0, 3], 0..4, 8, 2),
+        Err(NacError::PolicyAction { .. })
+    ));
+    assert!(matches!(
+        call(&encodings, &actions, 2..9, 14, 2),
+        Err(NacError::InvalidBlock { .. })
+    ));
+    assert!(matches!(
+        call(&[1.0, f64::NAN, 0.0, 0.0], &actions, 0..4, 8, 2),
+        Err(NacError::NonFiniteFeature { .. })
+    ));
+}
+
+#[test]
+fn wrappers_and_bounds_refuse_what_cannot_work() {
+    use nac::{Bounds, ClippedActions, RunningNormaliser};
+    assert!(matches!(
+        Bounds::new(vec![0.0], vec![0.0]),
+        Err(NacError::InvalidFeatures { what: "bounds", .. })
+    ));
+    assert!(ClippedActions::new(Vectors { len: 1, t: 0 }, vec![0.0, 1.0], vec![1.0]).is_err());
+    let mut n = RunningNormaliser::new(2, 3.0).unwrap();
+    assert!(n.restore(2.0, &[0.0], &[1.0, 1.0]).is_err());
+    assert!(n.restore(2.5, &[0.0, 0.0], &[1.0, 1.0]).is_err());
+    assert!(n.restore(2.0, &[0.0, f64::NAN], &[1.0, 1.0]).is_err());
+    assert!(n.restore(2.0, &[0.0, 0.0], &[1.0, -1.0]).is_err());
+    n.restore(4.0, &[1.0, -1.0], &[4.0, 1.0]).unwrap();
+    assert_eq!(
+        (n.count(), n.mean(), n.variance()),
+        (4.0, &[1.0, -1.0][..], vec![4.0, 1.0])
+    );
+}
+
+proptest! {
+    #![proptest_config(seeded_config(200, 17))]
+
+    /// Any finite observation, inside the box or far outside it: every feature map gives
+    /// finite features (outside points are read at the box's boundary), and every bad box
+    /// is an error, never a panic.
+    #[test]
+    fn feature_maps_are_finite_on_the_whole_f64_range(
+        low in wide(),
+        width in wide(),
+        x in proptest::collection::vec(wide(), 2),
+    ) {
+        use nac::{Bounds, FeatureMap, FourierBasis, LinearBasis, RadialBasis, TileCoding};
+        let high = low + width.abs();
+        match Bounds::new(vec![low, low], vec![high, high]) {
+            Err(NacError::InvalidFeatures { .. }) => {}
+            Err(other) => prop_assert!(false, "{other:?}"),
+            Ok(bounds) => {
+                let maps: Vec<Box<dyn FeatureMap>> = vec![
+                    Box::new(LinearBasis::new(bounds.clone())),
+                    Box::new(FourierBasis::new(bounds.clone(), 3).unwrap()),
+                    Box::new(FourierBasis::uncoupled(bounds.clone(), 3).unwrap()),
+                    Box::new(RadialBasis::grid(bounds.clone(), 3, 0.3).unwrap()),
+                    Box::new(TileCoding::new(bounds, 4, 3).unwrap()),
+                ];
+                for map in maps {
+                    let mut out = vec![f64::NAN; map.output_dim()];
+                    map.features(&x, &mut out);
+                    prop_assert!(out.iter().all(|v| v.is_finite()), "{out:?}");
+                }
+            }
         }
     }
 }

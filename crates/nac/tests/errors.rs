@@ -548,7 +548,7 @@ fn invalid_recorded_trajectories() {
             },
             &policy
         ),
-        Err(NacError::InvalidSigma { .. })
+        Err(NacError::InvalidRecordedSigma { .. })
     ));
     assert!(matches!(
         Trajectory::from_recorded(
