@@ -163,6 +163,27 @@ pub enum LstdError {
         /// The denominator.
         denominator: f64,
     },
+    /// A sequence handed to a forward-view reference has no entry for the step asked for.
+    #[error("{what} has {found} entries, but step t = {step} needs t + 1 of them")]
+    TooShort {
+        /// Which argument.
+        what: &'static str,
+        /// The step t asked for.
+        step: usize,
+        /// The length that was passed.
+        found: usize,
+    },
+    /// A Sherman-Morrison update overflows `f64`: y' B^-1 x is not finite, so the update
+    /// cannot be formed (which is not the same as a singular update).
+    #[error(
+        "Sherman-Morrison update {update}: y'B^-1 x = {product:e} is not finite; x, y or the kept inverse are too large for f64"
+    )]
+    UpdateOverflow {
+        /// Index of the rank-one update, from 0.
+        update: u64,
+        /// y' B^-1 x as computed.
+        product: f64,
+    },
     /// A vector passed to a low-level routine has the wrong length.
     #[error("{what} has length {found}, but the dimension is {expected}")]
     VectorLength {

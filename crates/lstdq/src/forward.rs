@@ -8,7 +8,12 @@
 //! n-step return for n < J = T - t and the remaining weight lambda^{J-1} on the J-step return,
 //! which bootstraps from phi_T (Truncated) or from nothing (Terminal). This is the finite form
 //! of eq. 6 in which every n-step return with n >= J equals the J-step one.
+//!
+//! They refuse what the builder refuses, with the same errors: a trajectory that fails
+//! validation or the trace bound (`TraceOverflow`, `ProductOverflow`), and, since their sums
+//! are not the recursion's, statistics that overflow on the way (`NonFiniteStatistics`).
 
+use crate::trace::check_trace_bound;
 use crate::trajectory::SampleSource;
 use crate::{
     AdvantageTrajectory, LstdError, LstdParams, QTrajectory, RestartConvention, Statistics,
@@ -17,8 +22,42 @@ use crate::{
 /// The trace weight of step t from its definition, as an explicit sum over restarts k <= t:
 /// eq. 20, c_t = sum_{k<=t} g_k prod_{m=k}^{t} rho_m ([`crate::RestartConvention::StateRestart`]),
 /// or, for the literal Algorithm 1, c_t = g_0 prod_{m=0}^{t} rho_m + sum_{1<=k<=t} g_k
-/// prod_{m=k+1}^{t} rho_m.
-pub fn trace_weight_direct(params: &LstdParams, rho: &[f64], g: &[f64], t: usize) -> f64 {
+/// prod_{m=k+1}^{t} rho_m. The cost is O(t^2): this is a reference, not the recursion.
+///
+/// Errors: [`LstdError::TooShort`] when `rho` or `g` has no entry for step t (it needs t + 1),
+/// [`LstdError::InvalidRho`] or [`LstdError::InvalidStartWeight`] for an entry up to step t
+/// that is negative or not finite (trajectory 0), as the trajectory views refuse them, and
+/// [`LstdError::TraceOverflow`] when the weight overflows `f64` (products of large rho).
+pub fn trace_weight_direct(
+    params: &LstdParams,
+    rho: &[f64],
+    g: &[f64],
+    t: usize,
+) -> Result<f64, LstdError> {
+    for (what, values) in [("rho", rho), ("start weights g", g)] {
+        if values.len() <= t {
+            return Err(LstdError::TooShort {
+                what,
+                step: t,
+                found: values.len(),
+            });
+        }
+    }
+    let invalid = |v: &f64| !(v.is_finite() && *v >= 0.0);
+    if let Some(step) = rho[..=t].iter().position(invalid) {
+        return Err(LstdError::InvalidRho {
+            trajectory: 0,
+            step,
+            value: rho[step],
+        });
+    }
+    if let Some(step) = g[..=t].iter().position(invalid) {
+        return Err(LstdError::InvalidStartWeight {
+            trajectory: 0,
+            step,
+            value: g[step],
+        });
+    }
     let mut total = 0.0;
     for k in 0..=t {
         let first = match params.restart() {
@@ -34,7 +73,14 @@ pub fn trace_weight_direct(params: &LstdParams, rho: &[f64], g: &[f64], t: usize
         let product: f64 = rho[first..=t].iter().product();
         total += g[k] * product;
     }
-    total
+    if !total.is_finite() {
+        return Err(LstdError::TraceOverflow {
+            trajectory: 0,
+            step: t,
+            bound: total,
+        });
+    }
+    Ok(total)
 }
 
 /// Off-policy LSTDQ(lambda) statistics of one trajectory by the forward view, eq. 15-16 with
@@ -46,6 +92,7 @@ pub fn q_statistics(
 ) -> Result<Statistics, LstdError> {
     let q = trajectory.dim;
     let valid = trajectory.validate(0, q)?;
+    check_trace_bound(&valid, params, 0)?;
     let t_len = valid.len();
     let (gamma, lambda) = (params.gamma(), params.lambda());
     // rho_T is unused (and may be absent) when the episode is terminal: phi_T = 0 there.
@@ -67,7 +114,7 @@ pub fn q_statistics(
     };
     let mut stats = Statistics::zeros(q)?;
     for t in 0..t_len {
-        let c = trace_weight_direct(params, &rho, &g, t);
+        let c = trace_weight_direct(params, &rho, &g, t)?;
         let horizon = t_len - t;
         // n-step quantities of eq. 16 for n = 1..J.
         let mut h_lambda = vec![0.0; q];
@@ -99,7 +146,7 @@ pub fn q_statistics(
             stats.b_mut()[i] += c * phi_t[i] * g_lambda;
         }
     }
-    Ok(stats)
+    finite(stats)
 }
 
 /// Off-policy LSTD-Q(lambda) statistics of one trajectory by the forward sum of Appendix C:
@@ -112,6 +159,7 @@ pub fn advantage_statistics(
 ) -> Result<Statistics, LstdError> {
     let q = trajectory.dim();
     let valid = trajectory.validate(0, q)?;
+    check_trace_bound(&valid, params, 0)?;
     let t_len = valid.len();
     let gl = params.gamma() * params.lambda();
     let rho: Vec<f64> = (0..t_len).map(|t| valid.rho(t)).collect();
@@ -120,7 +168,7 @@ pub fn advantage_statistics(
     let mut phi_k = vec![0.0; q];
     let mut diff = vec![0.0; q];
     for k in 0..t_len {
-        let c = trace_weight_direct(params, &rho, &g, k);
+        let c = trace_weight_direct(params, &rho, &g, k)?;
         valid.write_current(k, &mut phi_k);
         let mut future = vec![0.0; q];
         let mut future_r = 0.0;
@@ -142,5 +190,18 @@ pub fn advantage_statistics(
             stats.b_mut()[i] += c * phi_k[i] * future_r;
         }
     }
-    Ok(stats)
+    finite(stats)
+}
+
+/// The statistics, or [`LstdError::NonFiniteStatistics`] when a sum overflowed: the forward
+/// sums (the lambda-returns of eq. 16) are not the backward view's, so the trace bound that
+/// both views check first need not bound them.
+fn finite(stats: Statistics) -> Result<Statistics, LstdError> {
+    let a = stats.a();
+    let finite_a = (0..a.ncols()).all(|j| (0..a.nrows()).all(|i| a[(i, j)].is_finite()));
+    if finite_a && stats.b().iter().all(|v| v.is_finite()) {
+        Ok(stats)
+    } else {
+        Err(LstdError::NonFiniteStatistics)
+    }
 }

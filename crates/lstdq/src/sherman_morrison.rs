@@ -75,7 +75,9 @@ impl RecursiveInverse {
         self.updates
     }
 
-    /// B^{-1}, column-major q x q.
+    /// B^{-1} as kept by the updates, column-major q x q, unchecked: when B is
+    /// ill-conditioned its entries may be rounding noise. [`RecursiveInverse::apply`] checks
+    /// the product it returns.
     pub fn inverse(&self) -> &[f64] {
         &self.inverse
     }
@@ -93,7 +95,10 @@ impl RecursiveInverse {
     }
 
     /// B <- B + x y' (eq. 37). Refuses, leaving B^{-1} unchanged, when the denominator
-    /// 1 + y' B^{-1} x vanishes to rounding (the updated B is singular).
+    /// 1 + y' B^{-1} x vanishes to rounding (the updated B is singular:
+    /// [`LstdError::SingularUpdate`]) or is not finite (y' B^{-1} x overflows:
+    /// [`LstdError::UpdateOverflow`]); x and y must have q finite entries
+    /// ([`LstdError::VectorLength`], [`LstdError::NonFinite`]).
     pub fn rank_one_update(&mut self, x: &[f64], y: &[f64]) -> Result<(), LstdError> {
         let q = self.q;
         check_vector("x", q, x)?;
@@ -101,11 +106,28 @@ impl RecursiveInverse {
         self.update_unchecked(x, y)
     }
 
-    /// out = B^{-1} v; [`LstdError::NonFiniteStatistics`] when the product overflows (the
-    /// inverse has grown beyond the range of `f64`).
+    /// out = B^{-1} v, checked as [`RecursiveLstdq::weights`] checks its w: the kept inverse
+    /// has no pivoting, and when B is ill-conditioned relative to delta (a tiny delta against
+    /// the updates, say) its entries cancel to rounding noise while every update looks fine.
+    /// So out is returned only when it is finite and solves B out = v to a relative residual
+    /// ||B out - v||_1 / (||B||_1 ||out||_1 + ||v||_1) of at most [`MAX_RECURSIVE_RESIDUAL`],
+    /// and when the condition estimate ||B||_1 ||B^-1||_1 is at most [`DEFAULT_MAX_CONDITION`].
+    /// The residual is measured against B itself, which is kept beside its inverse, so the
+    /// check is independent of the scale of B and v.
+    ///
+    /// Errors: [`LstdError::VectorLength`] or [`LstdError::NonFinite`] for v or out,
+    /// [`LstdError::NonFiniteStatistics`] when the product overflows (the inverse has grown
+    /// beyond the range of `f64`), [`LstdError::LostAccuracy`], [`LstdError::IllConditioned`].
+    /// On error `out` holds the unchecked product.
     pub fn apply(&self, v: &[f64], out: &mut [f64]) -> Result<(), LstdError> {
         check_vector("v", self.q, v)?;
         check_vector("out", self.q, out)?;
+        self.apply_unchecked(v, out);
+        self.check_solution(v, out)
+    }
+
+    /// out = B^{-1} v with the kept inverse, lengths known to be q.
+    fn apply_unchecked(&self, v: &[f64], out: &mut [f64]) {
         out.fill(0.0);
         for (j, vj) in v.iter().enumerate() {
             let col = &self.inverse[j * self.q..(j + 1) * self.q];
@@ -113,8 +135,46 @@ impl RecursiveInverse {
                 *o += vj * c;
             }
         }
-        if out.iter().any(|o| !o.is_finite()) {
+    }
+
+    /// Whether x, computed with the kept inverse, solves B x = rhs: finite, a relative
+    /// residual of at most [`MAX_RECURSIVE_RESIDUAL`] and a condition estimate of at most
+    /// [`DEFAULT_MAX_CONDITION`]. The residual comes first: when it is large the kept inverse
+    /// has lost its accuracy, and the condition estimate made with it means nothing (a B of
+    /// condition 1 can have a kept inverse of norm 1e284).
+    fn check_solution(&self, rhs: &[f64], x: &[f64]) -> Result<(), LstdError> {
+        let q = self.q;
+        let matrix = &self.matrix;
+        if x.iter().chain(matrix).chain(rhs).any(|v| !v.is_finite()) {
             return Err(LstdError::NonFiniteStatistics);
+        }
+        let condition = self.condition();
+        // r = B x - rhs, column by column.
+        let mut residual: Vec<f64> = rhs.iter().map(|v| -v).collect();
+        for (j, xj) in x.iter().enumerate() {
+            for (r, c) in residual.iter_mut().zip(&matrix[j * q..(j + 1) * q]) {
+                *r += c * xj;
+            }
+        }
+        let l1 = |v: &[f64]| v.iter().map(|e| e.abs()).sum::<f64>();
+        let scale = column_norm(matrix, q) * l1(x) + l1(rhs);
+        let relative = if scale > 0.0 {
+            l1(&residual) / scale
+        } else {
+            0.0
+        };
+        if relative.is_nan() || relative > MAX_RECURSIVE_RESIDUAL {
+            return Err(LstdError::LostAccuracy {
+                residual: relative,
+                limit: MAX_RECURSIVE_RESIDUAL,
+                condition,
+            });
+        }
+        if condition > DEFAULT_MAX_CONDITION {
+            return Err(LstdError::IllConditioned {
+                condition,
+                limit: DEFAULT_MAX_CONDITION,
+            });
         }
         Ok(())
     }
@@ -138,7 +198,13 @@ impl RecursiveInverse {
         let yu: f64 = y.iter().zip(u.iter()).map(|(a, b)| a * b).sum();
         let scale: f64 = y.iter().zip(u.iter()).map(|(a, b)| (a * b).abs()).sum();
         let denominator = 1.0 + yu;
-        if !denominator.is_finite() || denominator.abs() <= 1e3 * f64::EPSILON * (1.0 + scale) {
+        if !denominator.is_finite() {
+            return Err(LstdError::UpdateOverflow {
+                update: self.updates,
+                product: yu,
+            });
+        }
+        if denominator.abs() <= 1e3 * f64::EPSILON * (1.0 + scale) {
             return Err(LstdError::SingularUpdate {
                 update: self.updates,
                 denominator,
@@ -240,18 +306,20 @@ impl RecursiveLstdq {
     /// w = B^{-1} b after the last sample, written into `out`, checked as
     /// [`RecursiveLstdq::weights`] checks it (on error `out` holds the unchecked product).
     pub fn weights_into(&self, out: &mut [f64]) -> Result<(), LstdError> {
-        self.inverse.apply(&self.b, out)?;
-        self.check_weights(out)
+        check_vector("out", self.inverse.q, out)?;
+        self.inverse.apply_unchecked(&self.b, out);
+        self.inverse.check_solution(&self.b, out)
     }
 
     /// w = B^{-1} b after the last sample.
     ///
     /// The recursion has no pivoting, so its rounding errors grow with the condition of B;
-    /// w is returned only when it is finite, B is finite, the condition estimate
-    /// ||B||_1 ||B^-1||_1 is at most [`DEFAULT_MAX_CONDITION`] and the relative residual
-    /// ||B w - b||_1 / (||B||_1 ||w||_1 + ||b||_1) is at most [`MAX_RECURSIVE_RESIDUAL`].
-    /// Otherwise [`LstdError::NonFiniteStatistics`], [`LstdError::IllConditioned`] or
-    /// [`LstdError::LostAccuracy`].
+    /// w is returned only when it is finite, B is finite, the relative residual
+    /// ||B w - b||_1 / (||B||_1 ||w||_1 + ||b||_1) is at most [`MAX_RECURSIVE_RESIDUAL`] and
+    /// the condition estimate ||B||_1 ||B^-1||_1 is at most [`DEFAULT_MAX_CONDITION`]
+    /// (the checks of [`RecursiveInverse::apply`]). Otherwise
+    /// [`LstdError::NonFiniteStatistics`], [`LstdError::LostAccuracy`] or
+    /// [`LstdError::IllConditioned`].
     pub fn weights(&self) -> Result<Vec<f64>, LstdError> {
         let mut out = zeros(self.b.len(), 1, "weights", self.b.len())?;
         self.weights_into(&mut out)?;
@@ -271,47 +339,6 @@ impl RecursiveLstdq {
     /// How many trajectories have been added.
     pub fn trajectories(&self) -> usize {
         self.trajectories
-    }
-
-    fn check_weights(&self, w: &[f64]) -> Result<(), LstdError> {
-        let q = self.inverse.q;
-        let matrix = &self.inverse.matrix;
-        if w.iter()
-            .chain(matrix)
-            .chain(&self.b)
-            .any(|v| !v.is_finite())
-        {
-            return Err(LstdError::NonFiniteStatistics);
-        }
-        let condition = self.inverse.condition();
-        if condition > DEFAULT_MAX_CONDITION {
-            return Err(LstdError::IllConditioned {
-                condition,
-                limit: DEFAULT_MAX_CONDITION,
-            });
-        }
-        // r = B w - b, column by column.
-        let mut residual: Vec<f64> = self.b.iter().map(|v| -v).collect();
-        for (j, wj) in w.iter().enumerate() {
-            for (r, c) in residual.iter_mut().zip(&matrix[j * q..(j + 1) * q]) {
-                *r += c * wj;
-            }
-        }
-        let l1 = |x: &[f64]| x.iter().map(|v| v.abs()).sum::<f64>();
-        let scale = column_norm(matrix, q) * l1(w) + l1(&self.b);
-        let relative = if scale > 0.0 {
-            l1(&residual) / scale
-        } else {
-            0.0
-        };
-        if relative.is_nan() || relative > MAX_RECURSIVE_RESIDUAL {
-            return Err(LstdError::LostAccuracy {
-                residual: relative,
-                limit: MAX_RECURSIVE_RESIDUAL,
-                condition,
-            });
-        }
-        Ok(())
     }
 
     fn run<S: SampleSource>(&mut self, source: &S) -> Result<(), LstdError> {

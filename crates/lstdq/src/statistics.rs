@@ -76,7 +76,8 @@ impl Statistics {
         self.samples
     }
 
-    /// Adds another set of statistics: A += A', b += b'.
+    /// Adds another set of statistics: A += A', b += b'. A sum beyond the range of `f64` is
+    /// kept as infinity, which [`Statistics::solve`] refuses ([`LstdError::NonFiniteStatistics`]).
     pub fn merge(&mut self, other: &Statistics) -> Result<(), LstdError> {
         if other.dim() != self.dim() {
             return Err(LstdError::MergeMismatch {
@@ -94,7 +95,8 @@ impl Statistics {
     }
 
     /// Multiplies A and b by `factor`: the forgetting factor beta of on-policy NAC.
-    /// A factor that is negative or not finite is refused.
+    /// A factor that is negative or not finite is refused; a product beyond the range of `f64`
+    /// is kept as infinity, which [`Statistics::solve`] refuses.
     pub fn scale(&mut self, factor: f64) -> Result<(), LstdError> {
         if !(factor.is_finite() && factor >= 0.0) {
             return Err(LstdError::InvalidParameter {
