@@ -9,12 +9,15 @@
 //! ([`FlatCpgPolicy::thirty_two`]) and the hierarchical binary tree of eq. 31-32
 //! ([`HierarchicalCpgPolicy`](crate::HierarchicalCpgPolicy)).
 
+use std::f64::consts::TAU;
 use std::ops::Range;
 
 use nac::{Policy, logistic, softplus};
 use rand::Rng;
 
-use crate::gaussians::{EIGHT, LEAVES, eight_basis, leaf_basis};
+use crate::PolicyError;
+use crate::error::{check_finite, check_length};
+use crate::gaussians::{EIGHT, LEAVES, write_eight_basis, write_leaf_basis};
 
 /// The paper's initial example parameters theta^b of section 4.2 (eq. 30 form): the robot soon
 /// hits the wall and gets stuck (Fig. 3a).
@@ -31,6 +34,11 @@ pub const IMPULSE: usize = 1;
 pub const PHASE_OFFSET: f64 = 1.5;
 /// The bias 10 in eq. 29 that keeps impulses rare unless |Psi^0| is large.
 pub const LOGIT_BIAS: f64 = 10.0;
+/// The largest |Lambda| and |nu| the policies accept, 2 pi 1e9 rad (a billion turns). Below it
+/// f64 keeps the sum Lambda - 1.5 of eq. 29 to 5e-7 rad, and the reduction of nu into
+/// [0, 2 pi) against f64's 2 pi (short of the true 2 pi by 2.4e-16) drifts by at most 2.4e-7
+/// rad; beyond it both are rounding noise (at Lambda = 1e300 the offset 1.5 is lost entirely).
+pub const MAX_ANGLE: f64 = TAU * 1e9;
 
 /// What the CPG policy observes: the state s = [Lambda, d, nu]' of the CPG-coupled system
 /// (section 4.1).
@@ -46,28 +54,65 @@ pub struct CpgObservation {
 }
 
 impl CpgObservation {
-    /// `Ok` when Lambda, d and nu are finite; the policies refuse anything else (through
-    /// `nac::Policy::check_observation`) instead of encoding it as NaN.
-    pub fn check(&self) -> Result<(), String> {
+    /// `Ok` when Lambda, d and nu are finite and |Lambda|, |nu| are at most [`MAX_ANGLE`];
+    /// [`PolicyError::InvalidObservation`] names the first number that is not.
+    pub fn validate(&self) -> Result<(), PolicyError> {
         for (name, value) in [("Lambda", self.lambda), ("d", self.d), ("nu", self.nu)] {
             if !value.is_finite() {
-                return Err(format!(
-                    "the CPG observation's {name} = {value} is not finite"
-                ));
+                return Err(PolicyError::InvalidObservation {
+                    name,
+                    value,
+                    reason: "is not finite",
+                });
+            }
+        }
+        for (name, value) in [("Lambda", self.lambda), ("nu", self.nu)] {
+            if value.abs() > MAX_ANGLE {
+                return Err(PolicyError::InvalidObservation {
+                    name,
+                    value,
+                    reason: "exceeds MAX_ANGLE (2 pi 1e9 rad) in magnitude, where f64 rounds the angles of eq. 29 and the Gaussian basis away",
+                });
             }
         }
         Ok(())
     }
+
+    /// [`CpgObservation::validate`] with the reason as text: the form
+    /// `nac::Policy::check_observation` returns, so that the policies refuse through it what
+    /// they cannot encode instead of encoding it as NaN.
+    pub fn check(&self) -> Result<(), String> {
+        self.validate().map_err(|e| e.to_string())
+    }
 }
 
 /// The logit u = Psi^0 cos(Lambda - 1.5) - 10 of eq. 29, so that p = 1 / (1 + e^-u).
+///
+/// Unchecked, for the per-step paths: a non-finite Psi^0 or Lambda gives NaN (an infinite
+/// Psi^0 where cos(Lambda - 1.5) = 0 too); [`checked_impulse_probability`] refuses them.
 pub fn impulse_logit(psi0: f64, lambda: f64) -> f64 {
     psi0 * (lambda - PHASE_OFFSET).cos() - LOGIT_BIAS
 }
 
 /// The impulse probability p of eq. 29.
+///
+/// Unchecked, for the per-step paths (a replay draws from it at every control step): NaN for
+/// the inputs [`impulse_logit`] turns into NaN; [`checked_impulse_probability`] refuses them.
 pub fn impulse_probability(psi0: f64, lambda: f64) -> f64 {
     logistic(impulse_logit(psi0, lambda))
+}
+
+/// [`impulse_probability`] with its inputs checked: Psi^0 finite
+/// ([`PolicyError::NonFinite`]), Lambda finite and at most [`MAX_ANGLE`] in magnitude
+/// ([`PolicyError::InvalidObservation`]). Then p is a number in [0, 1].
+pub fn checked_impulse_probability(psi0: f64, lambda: f64) -> Result<f64, PolicyError> {
+    check_finite("Psi^0", &[psi0])?;
+    CpgObservation {
+        lambda,
+        ..CpgObservation::default()
+    }
+    .validate()?;
+    Ok(impulse_probability(psi0, lambda))
 }
 
 /// log of eq. 28, Bi(1, p) at `action`, from the logit u: log p = -softplus(-u) and
@@ -177,7 +222,35 @@ impl FlatCpgPolicy {
     }
 
     /// Psi^0 at `observation` (eq. 30 or eq. 33).
+    ///
+    /// Unchecked beyond theta's length, for callers that checked theta once (a replay calls
+    /// it at every control step): a non-finite theta or observation gives NaN.
+    /// [`FlatCpgPolicy::checked_psi0`] refuses those.
+    ///
+    /// # Panics
+    ///
+    /// When theta does not have the policy's 4 or 32 parameters (it read part of theta).
     pub fn psi0(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
+        self.check_theta_length(theta);
+        self.psi0_unchecked(theta, observation)
+    }
+
+    /// [`FlatCpgPolicy::psi0`] with every check: theta's length ([`PolicyError::Length`]),
+    /// finite parameters ([`PolicyError::NonFinite`]) and the observation
+    /// ([`CpgObservation::validate`]). Psi^0 is then finite: the basis values are at most 1
+    /// in magnitude and sum to at most 1, so |Psi^0| <= max |theta_i|.
+    pub fn checked_psi0(
+        &self,
+        theta: &[f64],
+        observation: &CpgObservation,
+    ) -> Result<f64, PolicyError> {
+        check_length("theta", self.dim(), theta.len())?;
+        check_finite("theta", theta)?;
+        observation.validate()?;
+        Ok(self.psi0_unchecked(theta, observation))
+    }
+
+    fn psi0_unchecked(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
         let mut encoding = [0.0; 1 + LEAVES];
         let e = self.encoding_dim();
         self.encode(observation, &mut encoding[..e]);
@@ -185,8 +258,35 @@ impl FlatCpgPolicy {
     }
 
     /// The impulse probability p of eq. 29 at `observation`.
+    ///
+    /// Unchecked as [`FlatCpgPolicy::psi0`] is; [`FlatCpgPolicy::checked_impulse_probability`]
+    /// is the checked twin.
+    ///
+    /// # Panics
+    ///
+    /// When theta does not have the policy's 4 or 32 parameters.
     pub fn impulse_probability(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
         impulse_probability(self.psi0(theta, observation), observation.lambda)
+    }
+
+    /// [`FlatCpgPolicy::impulse_probability`] with the checks of
+    /// [`FlatCpgPolicy::checked_psi0`]: then p is a number in [0, 1].
+    pub fn checked_impulse_probability(
+        &self,
+        theta: &[f64],
+        observation: &CpgObservation,
+    ) -> Result<f64, PolicyError> {
+        let psi0 = self.checked_psi0(theta, observation)?;
+        Ok(impulse_probability(psi0, observation.lambda))
+    }
+
+    fn check_theta_length(&self, theta: &[f64]) {
+        assert!(
+            theta.len() == self.dim(),
+            "FlatCpgPolicy called with theta of length {}, but it has {} parameters",
+            theta.len(),
+            self.dim()
+        );
     }
 
     /// The unchecked trait methods' contract: a theta or an encoding of another length is a
@@ -203,6 +303,24 @@ impl FlatCpgPolicy {
         );
     }
 
+    /// The buffer of [`Policy::encode`] or [`Policy::value_features`]: exactly as long as the
+    /// trait says, so that nothing of it is left as it was.
+    fn check_buffer(&self, what: &str, expected: usize, found: usize) {
+        assert!(
+            expected == found,
+            "FlatCpgPolicy::{what} called with a buffer of length {found}, but it writes {expected} numbers"
+        );
+    }
+
+    /// A block of parameters and its feature buffer, for the compatible features.
+    fn check_block(&self, block: &Range<usize>, features: usize) {
+        assert!(
+            block.start <= block.end && block.end <= self.dim() && features == block.len(),
+            "FlatCpgPolicy::compatible_features called with block {block:?} and {features} feature slots, but it has {} parameters",
+            self.dim()
+        );
+    }
+
     fn dim(&self) -> usize {
         match self.basis {
             FlatBasis::Four => 4,
@@ -211,6 +329,17 @@ impl FlatCpgPolicy {
     }
 }
 
+/// The `nac::Policy` methods are the learners' unchecked fast path: they are called with the
+/// lengths the learner checked once, at construction.
+///
+/// # Panics
+///
+/// Every method that takes theta, an encoding or a buffer panics with a message when one of
+/// them does not have the length the trait documents (parameter_dim, encoding_dim,
+/// value_dim, `block.len()`), or when `block` is not inside the parameters, instead of
+/// reading or writing part of it. The checked twins, `Policy::checked_log_probability` and
+/// `Policy::checked_compatible_features`, return `nac::NacError` instead; a non-finite
+/// observation, which [`Policy::check_observation`] refuses, encodes to NaN.
 impl Policy for FlatCpgPolicy {
     type Observation = CpgObservation;
 
@@ -235,35 +364,37 @@ impl Policy for FlatCpgPolicy {
     }
 
     fn encode(&self, observation: &CpgObservation, encoding: &mut [f64]) {
+        self.check_buffer("encode", 1 + self.dim(), encoding.len());
         encoding[0] = (observation.lambda - PHASE_OFFSET).cos();
         match self.basis {
             FlatBasis::Four => {
                 let mut psi = [0.0; EIGHT];
-                eight_basis(observation.d, observation.nu, &mut psi);
+                write_eight_basis(observation.d, observation.nu, &mut psi);
                 for i in 0..4 {
                     encoding[1 + i] = psi[i] - psi[i + 4];
                 }
             }
             FlatBasis::ThirtyTwo => {
                 let mut psi = [0.0; LEAVES];
-                leaf_basis(observation.d, observation.nu, &mut psi);
+                write_leaf_basis(observation.d, observation.nu, &mut psi);
                 encoding[1..1 + LEAVES].copy_from_slice(&psi);
             }
         }
     }
 
     fn value_features(&self, observation: &CpgObservation, features: &mut [f64]) {
+        self.check_buffer("value_features", self.dim(), features.len());
         match self.basis {
             FlatBasis::Four => {
                 let mut psi = [0.0; EIGHT];
-                eight_basis(observation.d, observation.nu, &mut psi);
+                write_eight_basis(observation.d, observation.nu, &mut psi);
                 for i in 0..4 {
                     features[i] = psi[i] + psi[i + 4];
                 }
             }
             FlatBasis::ThirtyTwo => {
                 let mut psi = [0.0; LEAVES];
-                leaf_basis(observation.d, observation.nu, &mut psi);
+                write_leaf_basis(observation.d, observation.nu, &mut psi);
                 features[..LEAVES].copy_from_slice(&psi);
             }
         }
@@ -284,6 +415,7 @@ impl Policy for FlatCpgPolicy {
         features: &mut [f64],
     ) -> f64 {
         self.check_lengths(theta, encoding);
+        self.check_block(&block, features.len());
         let cos_phase = encoding[0];
         let logit = cos_phase * dot(theta, &encoding[1..]) - LOGIT_BIAS;
         let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
@@ -316,6 +448,7 @@ impl Policy for FlatCpgPolicy {
                 && encodings.len() == actions.len() * e
                 && features.len() == actions.len() * m
                 && log_probabilities.len() == actions.len()
+                && block.start <= block.end
                 && block.end <= n,
             "FlatCpgPolicy::compatible_features_batch called with inconsistent lengths"
         );
@@ -375,7 +508,7 @@ pub(crate) mod tests {
             }
         }
     }
-    use crate::gaussians::eight_basis;
+    use crate::gaussians::write_eight_basis as eight_basis;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

@@ -10,6 +10,9 @@
 
 use std::f64::consts::PI;
 
+use crate::PolicyError;
+use crate::cpg::CpgObservation;
+
 /// The number of Gaussians of section 4.1.
 pub const EIGHT: usize = 8;
 /// The number of leaf Gaussians of Table 3 (2^N with N = 5).
@@ -67,7 +70,19 @@ pub fn leaf_centres() -> [(f64, f64); LEAVES] {
 
 /// The eight normalised Gaussians psi_i(d, nu) = Upsilon_i / sum_j Upsilon_j of section 4.1,
 /// written into `out` (psi_1 first).
-pub fn eight_basis(d: f64, nu: f64, out: &mut [f64; EIGHT]) {
+///
+/// Errors: [`PolicyError::InvalidObservation`] for a d or nu that is not finite or an nu
+/// beyond [`MAX_ANGLE`](crate::cpg::MAX_ANGLE) (as [`CpgObservation::validate`] refuses them); otherwise `out` is a
+/// distribution: finite, non-negative, summing to one.
+pub fn eight_basis(d: f64, nu: f64, out: &mut [f64; EIGHT]) -> Result<(), PolicyError> {
+    check_reading(d, nu)?;
+    write_eight_basis(d, nu, out);
+    Ok(())
+}
+
+/// [`eight_basis`] for a reading the caller has checked (the policies' encodings, called
+/// after `Policy::check_observation`).
+pub(crate) fn write_eight_basis(d: f64, nu: f64, out: &mut [f64; EIGHT]) {
     normalised_gaussians(
         d,
         nu,
@@ -80,8 +95,15 @@ pub fn eight_basis(d: f64, nu: f64, out: &mut [f64; EIGHT]) {
 }
 
 /// The 32 normalised leaf Gaussians Psi^5_i(d, nu) of Table 3 (section 4.3), in the paper's
-/// leaf order, written into `out`.
-pub fn leaf_basis(d: f64, nu: f64, out: &mut [f64; LEAVES]) {
+/// leaf order, written into `out`. Errors as [`eight_basis`].
+pub fn leaf_basis(d: f64, nu: f64, out: &mut [f64; LEAVES]) -> Result<(), PolicyError> {
+    check_reading(d, nu)?;
+    write_leaf_basis(d, nu, out);
+    Ok(())
+}
+
+/// [`leaf_basis`] for a reading the caller has checked.
+pub(crate) fn write_leaf_basis(d: f64, nu: f64, out: &mut [f64; LEAVES]) {
     let centres = leaf_centres();
     let mut mu_d = [0.0; LEAVES];
     let mut mu_nu = [0.0; LEAVES];
@@ -96,10 +118,25 @@ pub fn leaf_basis(d: f64, nu: f64, out: &mut [f64; LEAVES]) {
 const D_CLAMP: f64 = 1e3;
 
 /// Reduces an angle to [0, 2 pi), the sensor's range.
-pub fn wrap_angle(nu: f64) -> f64 {
+///
+/// Errors: [`PolicyError::InvalidObservation`] for an angle that is not finite (whose
+/// remainder is NaN) or beyond [`MAX_ANGLE`](crate::cpg::MAX_ANGLE) (whose remainder against f64's 2 pi is off by
+/// more than 2.4e-7 rad).
+pub fn wrap_angle(nu: f64) -> Result<f64, PolicyError> {
+    check_reading(0.0, nu)?;
+    Ok(wrap(nu))
+}
+
+/// [`wrap_angle`] for an angle the caller has checked.
+fn wrap(nu: f64) -> f64 {
     let wrapped = nu.rem_euclid(2.0 * PI);
     // rem_euclid can round up to exactly 2 pi for tiny negative inputs.
     if wrapped >= 2.0 * PI { 0.0 } else { wrapped }
+}
+
+/// The checks of [`CpgObservation::validate`] for d and nu.
+fn check_reading(d: f64, nu: f64) -> Result<(), PolicyError> {
+    CpgObservation { lambda: 0.0, d, nu }.validate()
 }
 
 /// Upsilon_i = exp(-(d - mu_d,i)^2 / 2 sigma_d^2 - (nu - mu_nu,i)^2 / 2 sigma_nu^2), normalised
@@ -114,7 +151,7 @@ fn normalised_gaussians(
     sigma_nu: f64,
     out: &mut [f64],
 ) {
-    let nu = wrap_angle(nu);
+    let nu = wrap(nu);
     // Beyond a kilometre from every centre the basis is one-hot on the nearest centre in d
     // already; clamping keeps (d - mu)^2 finite, so that a huge d (1e300) gives that one-hot
     // distribution instead of -inf - (-inf) = NaN.
@@ -139,6 +176,7 @@ fn normalised_gaussians(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use super::{write_eight_basis as eight_basis, write_leaf_basis as leaf_basis};
 
     #[test]
     fn leaf_order_follows_the_bit_pattern_of_the_tree() {

@@ -6,12 +6,13 @@ use std::ops::Range;
 use nac::{Policy, logistic};
 use rand::Rng;
 
-use crate::BinaryTree;
 use crate::cpg::{
     CHUNK, CpgObservation, IMPULSE, LOGIT_BIAS, NO_IMPULSE, PHASE_OFFSET, bernoulli_chunk,
     bernoulli_log_probability, bernoulli_score_and_log_probability,
 };
-use crate::gaussians::{LEAVES, leaf_basis};
+use crate::error::{check_finite, check_length, finite_result};
+use crate::gaussians::{LEAVES, write_leaf_basis};
+use crate::{BinaryTree, PolicyError};
 
 const HEIGHT: usize = 5;
 const PARAMETERS: usize = 62;
@@ -55,15 +56,93 @@ impl HierarchicalCpgPolicy {
     }
 
     /// Psi^0 at `observation` (eq. 31).
+    ///
+    /// Unchecked beyond theta's length, for callers that checked theta once (a replay calls
+    /// it at every control step): a non-finite theta or observation gives NaN, and parameters
+    /// whose products along a path (eq. 32) overflow give an infinite or NaN Psi^0.
+    /// [`HierarchicalCpgPolicy::checked_psi0`] refuses those.
+    ///
+    /// # Panics
+    ///
+    /// When theta does not have the tree's 62 parameters.
     pub fn psi0(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
+        self.check_theta_length(theta);
+        self.psi0_unchecked(theta, observation)
+    }
+
+    /// [`HierarchicalCpgPolicy::psi0`] with every check: theta's length
+    /// ([`PolicyError::Length`]), finite parameters ([`PolicyError::NonFinite`]), the
+    /// observation ([`CpgObservation::validate`]) and a finite result
+    /// ([`PolicyError::Overflow`]).
+    pub fn checked_psi0(
+        &self,
+        theta: &[f64],
+        observation: &CpgObservation,
+    ) -> Result<f64, PolicyError> {
+        check_length("theta", PARAMETERS, theta.len())?;
+        check_finite("theta", theta)?;
+        observation.validate()?;
+        finite_result("Psi^0", self.psi0_unchecked(theta, observation))
+    }
+
+    fn psi0_unchecked(&self, theta: &[f64], observation: &CpgObservation) -> f64 {
         let mut leaves = [0.0; LEAVES];
-        leaf_basis(observation.d, observation.nu, &mut leaves);
-        self.tree.output(theta, &leaves)
+        write_leaf_basis(observation.d, observation.nu, &mut leaves);
+        let coefficients = self.coefficients(theta);
+        coefficients.iter().zip(&leaves).map(|(c, x)| c * x).sum()
+    }
+
+    /// The unchecked methods' contract on theta (the learners check it once, outside callers
+    /// use the checked twins), refused loudly instead of read partially.
+    fn check_theta_length(&self, theta: &[f64]) {
+        assert!(
+            theta.len() == PARAMETERS,
+            "HierarchicalCpgPolicy called with theta of length {}, but it has {PARAMETERS} parameters",
+            theta.len()
+        );
+    }
+
+    /// The contract on theta and one encoding.
+    fn check_lengths(&self, theta: &[f64], encoding: &[f64]) {
+        assert!(
+            theta.len() == PARAMETERS && encoding.len() == 1 + LEAVES,
+            "HierarchicalCpgPolicy called with theta of length {} and an encoding of length {}, but it has {PARAMETERS} parameters and encodings of length {}",
+            theta.len(),
+            encoding.len(),
+            1 + LEAVES
+        );
+    }
+
+    /// The contract of a batch: theta, T encodings, T actions, T log-probabilities and, for
+    /// `features`, T rows of `block.len()` inside the parameters.
+    fn check_batch(
+        &self,
+        theta: &[f64],
+        encodings: &[f64],
+        actions: &[usize],
+        block: Option<(&Range<usize>, usize)>,
+        log_probabilities: usize,
+    ) {
+        let steps = actions.len();
+        let block_ok = block.is_none_or(|(block, features)| {
+            block.start <= block.end && block.end <= PARAMETERS && features == steps * block.len()
+        });
+        assert!(
+            theta.len() == PARAMETERS
+                && encodings.len() == steps * (1 + LEAVES)
+                && log_probabilities == steps
+                && block_ok,
+            "HierarchicalCpgPolicy batch called with inconsistent lengths: theta {}, encodings {}, actions {steps}, log-probabilities {log_probabilities}, block and features {block:?} (it has {PARAMETERS} parameters and encodings of length {})",
+            theta.len(),
+            encodings.len(),
+            1 + LEAVES
+        );
     }
 
     fn coefficients(&self, theta: &[f64]) -> [f64; LEAVES] {
         let mut coefficients = [0.0; LEAVES];
-        self.tree.effective_coefficients(theta, &mut coefficients);
+        self.tree
+            .write_effective_coefficients(theta, &mut coefficients);
         coefficients
     }
 
@@ -84,7 +163,7 @@ impl HierarchicalCpgPolicy {
         let height = self.tree.height();
         let mut below = [1.0; LEAVES];
         for layer in n + 1..=height {
-            let base = self.tree.parameter_index(layer, 1);
+            let base = self.tree.layer_range(layer).start;
             for (l, w) in below.iter_mut().enumerate() {
                 *w *= theta[base + (l >> (height - layer))];
             }
@@ -111,13 +190,6 @@ impl HierarchicalCpgPolicy {
         let below = self.below(theta, n);
         let layer = self.tree.layer_range(n);
         let m = layer.len();
-        let e = 1 + LEAVES;
-        assert!(
-            encodings.len() == actions.len() * e
-                && features.len() == actions.len() * m
-                && log_probabilities.len() == actions.len(),
-            "HierarchicalCpgPolicy::compatible_features_batch called with inconsistent lengths"
-        );
         let weights = LayerWeights {
             coefficients: &coefficients,
             below: &below,
@@ -236,6 +308,19 @@ impl LayerWeights<'_> {
     }
 }
 
+/// The `nac::Policy` methods are the learners' unchecked fast path, called with the lengths
+/// the learner checked once, at construction; the batch methods check their lengths once per
+/// call, never per step.
+///
+/// # Panics
+///
+/// Every method that takes theta, an encoding or a buffer panics with a message when one of
+/// them does not have the length the trait documents (62 parameters, encodings of 33, 32
+/// value features, `block.len()` features per step), or when `block` is not inside the
+/// parameters, instead of reading or writing part of it. The checked twins,
+/// `Policy::checked_log_probability` and `Policy::checked_compatible_features`, return
+/// `nac::NacError` instead; a non-finite observation, which [`Policy::check_observation`]
+/// refuses, encodes to NaN.
 impl Policy for HierarchicalCpgPolicy {
     type Observation = CpgObservation;
 
@@ -260,19 +345,31 @@ impl Policy for HierarchicalCpgPolicy {
     }
 
     fn encode(&self, observation: &CpgObservation, encoding: &mut [f64]) {
+        assert!(
+            encoding.len() == 1 + LEAVES,
+            "HierarchicalCpgPolicy::encode called with a buffer of length {}, but it writes {}",
+            encoding.len(),
+            1 + LEAVES
+        );
         encoding[0] = (observation.lambda - PHASE_OFFSET).cos();
         let mut leaves = [0.0; LEAVES];
-        leaf_basis(observation.d, observation.nu, &mut leaves);
+        write_leaf_basis(observation.d, observation.nu, &mut leaves);
         encoding[1..1 + LEAVES].copy_from_slice(&leaves);
     }
 
     fn value_features(&self, observation: &CpgObservation, features: &mut [f64]) {
+        assert!(
+            features.len() == LEAVES,
+            "HierarchicalCpgPolicy::value_features called with a buffer of length {}, but it writes {LEAVES}",
+            features.len()
+        );
         let mut leaves = [0.0; LEAVES];
-        leaf_basis(observation.d, observation.nu, &mut leaves);
+        write_leaf_basis(observation.d, observation.nu, &mut leaves);
         features[..LEAVES].copy_from_slice(&leaves);
     }
 
     fn log_probability(&self, theta: &[f64], encoding: &[f64], action: usize) -> f64 {
+        self.check_lengths(theta, encoding);
         bernoulli_log_probability(Self::logit(&self.coefficients(theta), encoding), action)
     }
 
@@ -290,6 +387,7 @@ impl Policy for HierarchicalCpgPolicy {
     }
 
     fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> usize {
+        self.check_lengths(theta, encoding);
         let logit = Self::logit(&self.coefficients(theta), encoding);
         if rng.random::<f64>() < logistic(logit) {
             IMPULSE
@@ -305,6 +403,7 @@ impl Policy for HierarchicalCpgPolicy {
         actions: &[usize],
         log_probabilities: &mut [f64],
     ) {
+        self.check_batch(theta, encodings, actions, None, log_probabilities.len());
         let coefficients = self.coefficients(theta);
         let e = 1 + LEAVES;
         for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
@@ -325,8 +424,15 @@ impl Policy for HierarchicalCpgPolicy {
         features: &mut [f64],
         log_probabilities: &mut [f64],
     ) {
+        self.check_batch(
+            theta,
+            encodings,
+            actions,
+            Some((&block, features.len())),
+            log_probabilities.len(),
+        );
         let mut ancestors = [0.0; PARAMETERS];
-        self.tree.ancestor_products(theta, &mut ancestors);
+        self.tree.write_ancestor_products(theta, &mut ancestors);
         let e = 1 + LEAVES;
         let m = block.len();
         if let Some(n) = self.tree.layer_of(&block) {
@@ -344,7 +450,8 @@ impl Policy for HierarchicalCpgPolicy {
         let mut nodes = [0.0; NODES];
         for (t, (&action, out)) in actions.iter().zip(log_probabilities.iter_mut()).enumerate() {
             let encoding = &encodings[t * e..(t + 1) * e];
-            self.tree.node_outputs(theta, &encoding[1..], &mut nodes);
+            self.tree
+                .write_node_outputs(theta, &encoding[1..], &mut nodes);
             let cos_phase = encoding[0];
             let logit = cos_phase * nodes[0] - LOGIT_BIAS;
             let (score, log_probability) = bernoulli_score_and_log_probability(logit, action);
@@ -453,7 +560,7 @@ mod tests {
     ) -> (Vec<f64>, Vec<f64>) {
         let tree = policy.tree();
         let mut ancestors = [0.0; PARAMETERS];
-        tree.ancestor_products(theta, &mut ancestors);
+        tree.ancestor_products(theta, &mut ancestors).unwrap();
         let coefficients = policy.coefficients(theta);
         let below = policy.below(theta, n);
         let layer = tree.layer_range(n);
@@ -589,7 +696,8 @@ mod tests {
                 // The section 4.3 formula: (a - p) psi^n_i cos(Lambda - 1.5).
                 let encoding = &encodings[t * 33..(t + 1) * 33];
                 let mut basis = vec![0.0; m];
-                tree.layer_basis(&theta, &encoding[1..], n, &mut basis);
+                tree.layer_basis(&theta, &encoding[1..], n, &mut basis)
+                    .unwrap();
                 let p = log_p[t].exp();
                 let p_impulse = if actions[t] == IMPULSE { p } else { 1.0 - p };
                 let a = actions[t] as f64;

@@ -44,12 +44,14 @@
 //! and their derivatives.
 
 pub mod cpg;
+mod error;
 pub mod gaussians;
 mod hierarchical;
 mod release;
 mod tree;
 
 pub use cpg::{CpgObservation, FlatBasis, FlatCpgPolicy, THETA_AFTER, THETA_BEFORE};
+pub use error::PolicyError;
 pub use hierarchical::HierarchicalCpgPolicy;
 pub use release::{LayerRelease, ReleaseError};
 pub use tree::{BinaryTree, MAX_HEIGHT, TreeHeightError, zeta};

@@ -29,10 +29,30 @@ pub enum ReleaseError {
         value: f64,
     },
     /// sigma_H is not positive and finite.
-    #[error("the release spread sigma_H = {sigma} must be positive and finite")]
+    #[error("the release spread sigma_H = {sigma:?} must be positive and finite")]
     InvalidSpread {
         /// sigma_H.
         sigma: f64,
+    },
+    /// An exponent -(l - K0 - mu_n)^2 / (2 sigma_H^2) of eq. 25 is not a finite number for
+    /// some episode l: 2 sigma_H^2 underflows to 0, or the squared distance overflows, and
+    /// every probability of that episode would be NaN.
+    #[error(
+        "release mean mu_{layer} = {mean:?} with sigma_H = {sigma:?} and K0 = {initial_trajectories}: the exponent -(l - K0 - mu)^2 / (2 sigma_H^2) of eq. 25 is {exponent:?} at episode l = {episode}, not a finite number; sigma_H is too small or mu too large for f64"
+    )]
+    ExponentOutOfRange {
+        /// The layer n.
+        layer: usize,
+        /// mu_n.
+        mean: f64,
+        /// sigma_H.
+        sigma: f64,
+        /// K0.
+        initial_trajectories: usize,
+        /// The episode l at which the exponent is not finite (0 or `usize::MAX`).
+        episode: usize,
+        /// The exponent there.
+        exponent: f64,
     },
 }
 
@@ -53,6 +73,16 @@ pub struct LayerRelease {
 impl LayerRelease {
     /// A schedule for `tree` with K0 = `initial_trajectories`, one mean mu_n per layer and
     /// spread sigma_H.
+    ///
+    /// Besides the count and finiteness of the means and a positive finite spread, every
+    /// exponent -(l - K0 - mu_n)^2 / (2 sigma_H^2) of eq. 25 must be a finite number for every
+    /// episode l in `0..=usize::MAX` ([`ReleaseError::ExponentOutOfRange`]): then the
+    /// probabilities of every episode are finite and sum to one. In f64 the squared distance
+    /// grows with |l - K0 - mu_n| (the rounding of each operation is monotone), so it is
+    /// largest at l = 0 or l = `usize::MAX`, and the check evaluates the exponents, as
+    /// [`LayerRelease::probabilities`] computes them, there. With K0 and the means below 1e6
+    /// this accepts sigma_H >= 1e-134 or so; a huge sigma_H (whose square overflows) gives
+    /// the flat distribution, which is the limit of eq. 25, and is accepted.
     pub fn new(
         tree: BinaryTree,
         initial_trajectories: usize,
@@ -74,12 +104,26 @@ impl LayerRelease {
         if !(spread.is_finite() && spread > 0.0) {
             return Err(ReleaseError::InvalidSpread { sigma: spread });
         }
-        Ok(Self {
+        let schedule = Self {
             tree,
             initial_trajectories,
             means,
             spread,
-        })
+        };
+        for episode in [0, usize::MAX] {
+            let exponents = schedule.exponents(episode);
+            if let Some(i) = exponents.iter().position(|e| !e.is_finite()) {
+                return Err(ReleaseError::ExponentOutOfRange {
+                    layer: i + 1,
+                    mean: schedule.means[i],
+                    sigma: spread,
+                    initial_trajectories,
+                    episode,
+                    exponent: exponents[i],
+                });
+            }
+        }
+        Ok(schedule)
     }
 
     /// The schedule of section 4.3: N = 5, mu = {10, 30, 50, 70, 90}, sigma_H = 20, with the
@@ -101,17 +145,21 @@ impl LayerRelease {
     /// p(n | l) for n = 1..N (entry n - 1), eq. 25, normalised. The Gaussian exponents are
     /// shifted by their maximum, so an episode far from every mean still gets a distribution.
     pub fn probabilities(&self, episode: usize) -> Vec<f64> {
-        let l = episode as f64;
-        let k0 = self.initial_trajectories as f64;
-        let exponents: Vec<f64> = self
-            .means
-            .iter()
-            .map(|mu| -(l - k0 - mu).powi(2) / (2.0 * self.spread * self.spread))
-            .collect();
+        let exponents = self.exponents(episode);
         let max = exponents.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let weights: Vec<f64> = exponents.iter().map(|e| (e - max).exp()).collect();
         let total: f64 = weights.iter().sum();
         weights.into_iter().map(|w| w / total).collect()
+    }
+
+    /// The exponents -(l - K0 - mu_n)^2 / (2 sigma_H^2) of eq. 25, n = 1..N.
+    fn exponents(&self, episode: usize) -> Vec<f64> {
+        let l = episode as f64;
+        let k0 = self.initial_trajectories as f64;
+        self.means
+            .iter()
+            .map(|mu| -(l - k0 - mu).powi(2) / (2.0 * self.spread * self.spread))
+            .collect()
     }
 
     /// Draws a layer n in 1..=N from p(n | l).

@@ -24,6 +24,9 @@
 
 use std::ops::Range;
 
+use crate::PolicyError;
+use crate::error::{check_finite, check_length};
+
 /// The largest supported height (2^16 leaves).
 pub const MAX_HEIGHT: usize = 16;
 
@@ -43,12 +46,16 @@ pub struct TreeHeightError {
 
 /// zeta_j(i) of eq. 24 (1-based, as in the paper): zeta_0(i) = i and
 /// zeta_j(i) = floor((zeta_{j-1}(i) + 1) / 2), the index of node i's ancestor j layers up.
+///
+/// In closed form, zeta_j(i) = ceil(i / 2^j): each step rounds a halving up, and
+/// ceil(ceil(i / a) / b) = ceil(i / (a b)). So the cost does not grow with j; beyond 63 halvings
+/// every index i >= 1 has reached the root's child 1. zeta_j(0) = 0 for every j (0 is no node).
 pub fn zeta(j: usize, i: usize) -> usize {
-    let mut index = i;
-    for _ in 0..j {
-        index = index.div_ceil(2);
+    if j >= usize::BITS as usize {
+        usize::from(i > 0)
+    } else {
+        i.div_ceil(1 << j)
     }
-    index
 }
 
 impl BinaryTree {
@@ -96,14 +103,42 @@ impl BinaryTree {
         (1..=self.height).find(|&n| self.layer_range(n) == *range)
     }
 
-    /// The position of theta^n_i (1-based i) in the parameter vector.
-    pub fn parameter_index(&self, n: usize, i: usize) -> usize {
-        (1 << n) - 2 + (i - 1)
+    /// The position of theta^n_i (1-based i) in the parameter vector, 2^n - 2 + (i - 1).
+    ///
+    /// Errors: [`PolicyError::NodeOutOfRange`] unless 1 <= n <= N and 1 <= i <= 2^n.
+    pub fn parameter_index(&self, n: usize, i: usize) -> Result<usize, PolicyError> {
+        if !(1..=self.height).contains(&n) || !(1..=1usize << n).contains(&i) {
+            return Err(PolicyError::NodeOutOfRange {
+                layer: n,
+                node: i,
+                height: self.height,
+            });
+        }
+        Ok((1 << n) - 2 + (i - 1))
     }
 
     /// Node outputs Psi^n_i for every layer n = 0..N (eq. 23), heap layout (Psi^0 first,
-    /// the leaves Psi^N = `leaves` last). `out` has [`BinaryTree::node_count`] entries.
-    pub fn node_outputs(&self, theta: &[f64], leaves: &[f64], out: &mut [f64]) {
+    /// the leaves Psi^N = `leaves` last).
+    ///
+    /// `theta` has [`BinaryTree::parameter_count`] entries, `leaves`
+    /// [`BinaryTree::leaf_count`] and `out` [`BinaryTree::node_count`]; otherwise
+    /// [`PolicyError::Length`]. A non-finite input is [`PolicyError::NonFinite`], an output
+    /// that overflows [`PolicyError::Overflow`] (then `out` holds the unchecked outputs).
+    pub fn node_outputs(
+        &self,
+        theta: &[f64],
+        leaves: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), PolicyError> {
+        self.check_theta_and_leaves(theta, leaves)?;
+        check_length("the node outputs' buffer", self.node_count(), out.len())?;
+        self.write_node_outputs(theta, leaves, out);
+        check_outputs("a node output Psi^n_i", out)
+    }
+
+    /// [`BinaryTree::node_outputs`] for lengths the caller has checked (the policies' batch
+    /// loops call it once per step).
+    pub(crate) fn write_node_outputs(&self, theta: &[f64], leaves: &[f64], out: &mut [f64]) {
         let first_leaf = self.leaf_count() - 1;
         out[first_leaf..].copy_from_slice(&leaves[..self.leaf_count()]);
         for k in (0..first_leaf).rev() {
@@ -113,7 +148,22 @@ impl BinaryTree {
 
     /// The ancestor products prod_{m=1}^{n-1} theta^{n-m}_{zeta_m(i)} of eq. 24 for every
     /// node, in the parameter layout (one per parameter): 1 on layer 1.
-    pub fn ancestor_products(&self, theta: &[f64], out: &mut [f64]) {
+    ///
+    /// `theta` and `out` have [`BinaryTree::parameter_count`] entries; errors as
+    /// [`BinaryTree::node_outputs`].
+    pub fn ancestor_products(&self, theta: &[f64], out: &mut [f64]) -> Result<(), PolicyError> {
+        self.check_theta(theta)?;
+        check_length(
+            "the ancestor products' buffer",
+            self.parameter_count(),
+            out.len(),
+        )?;
+        self.write_ancestor_products(theta, out);
+        check_outputs("an ancestor product", out)
+    }
+
+    /// [`BinaryTree::ancestor_products`] for lengths the caller has checked.
+    pub(crate) fn write_ancestor_products(&self, theta: &[f64], out: &mut [f64]) {
         out[..2].fill(1.0);
         for j in 2..self.parameter_count() {
             // The node at parameter j is heap node j + 1; its parent is heap node j / 2,
@@ -124,31 +174,103 @@ impl BinaryTree {
     }
 
     /// The layer-n basis psi^n_i, i = 1..2^n (eq. 24), written into `out` (2^n entries).
-    pub fn layer_basis(&self, theta: &[f64], leaves: &[f64], n: usize, out: &mut [f64]) {
+    ///
+    /// Errors: [`PolicyError::LayerOutOfRange`] unless 1 <= n <= N, otherwise as
+    /// [`BinaryTree::node_outputs`].
+    pub fn layer_basis(
+        &self,
+        theta: &[f64],
+        leaves: &[f64],
+        n: usize,
+        out: &mut [f64],
+    ) -> Result<(), PolicyError> {
+        if !(1..=self.height).contains(&n) {
+            return Err(PolicyError::LayerOutOfRange {
+                layer: n,
+                height: self.height,
+            });
+        }
+        self.check_theta_and_leaves(theta, leaves)?;
+        check_length("the layer basis' buffer", 1 << n, out.len())?;
         let mut nodes = vec![0.0; self.node_count()];
         let mut ancestors = vec![0.0; self.parameter_count()];
-        self.node_outputs(theta, leaves, &mut nodes);
-        self.ancestor_products(theta, &mut ancestors);
+        self.write_node_outputs(theta, leaves, &mut nodes);
+        self.write_ancestor_products(theta, &mut ancestors);
         for (slot, j) in out.iter_mut().zip(self.layer_range(n)) {
             *slot = ancestors[j] * nodes[j + 1];
         }
+        check_outputs("a basis value psi^n_i", out)
     }
 
     /// The effective leaf coefficients Theta_i = prod_{m=0}^{N-1} theta^{N-m}_{zeta_m(i)}
     /// (eq. 32), written into `out` (2^N entries).
+    ///
+    /// Unchecked beyond the lengths, for callers that hold a theta they checked (the
+    /// diagnostics of a learning run): [`BinaryTree::checked_effective_coefficients`] also
+    /// refuses non-finite parameters and coefficients that overflow.
+    ///
+    /// # Panics
+    ///
+    /// When `theta` does not have [`BinaryTree::parameter_count`] entries or `out` not
+    /// [`BinaryTree::leaf_count`].
     pub fn effective_coefficients(&self, theta: &[f64], out: &mut [f64]) {
+        assert!(
+            theta.len() == self.parameter_count() && out.len() == self.leaf_count(),
+            "BinaryTree::effective_coefficients called with theta of length {} and out of length {}, but the tree of height {} has {} parameters and {} leaves",
+            theta.len(),
+            out.len(),
+            self.height,
+            self.parameter_count(),
+            self.leaf_count()
+        );
+        self.write_effective_coefficients(theta, out);
+    }
+
+    /// [`BinaryTree::effective_coefficients`] with every check: lengths
+    /// ([`PolicyError::Length`]), finite parameters ([`PolicyError::NonFinite`]) and finite
+    /// coefficients ([`PolicyError::Overflow`]: a product of N parameters left f64).
+    pub fn checked_effective_coefficients(
+        &self,
+        theta: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), PolicyError> {
+        self.check_theta(theta)?;
+        check_length("the coefficients' buffer", self.leaf_count(), out.len())?;
+        self.write_effective_coefficients(theta, out);
+        check_outputs("an effective coefficient Theta_i", out)
+    }
+
+    /// [`BinaryTree::effective_coefficients`] for lengths the caller has checked.
+    pub(crate) fn write_effective_coefficients(&self, theta: &[f64], out: &mut [f64]) {
         let mut ancestors = vec![0.0; self.parameter_count()];
-        self.ancestor_products(theta, &mut ancestors);
+        self.write_ancestor_products(theta, &mut ancestors);
         for (slot, j) in out.iter_mut().zip(self.layer_range(self.height)) {
             *slot = ancestors[j] * theta[j];
         }
     }
 
     /// The policy output Psi^0 = sum_i Theta_i Psi^N_i (eq. 31).
-    pub fn output(&self, theta: &[f64], leaves: &[f64]) -> f64 {
+    ///
+    /// Errors as [`BinaryTree::node_outputs`]; [`PolicyError::Overflow`] when Psi^0 or a
+    /// coefficient Theta_i is not finite.
+    pub fn output(&self, theta: &[f64], leaves: &[f64]) -> Result<f64, PolicyError> {
+        self.check_theta_and_leaves(theta, leaves)?;
         let mut coefficients = vec![0.0; self.leaf_count()];
-        self.effective_coefficients(theta, &mut coefficients);
-        coefficients.iter().zip(leaves).map(|(c, x)| c * x).sum()
+        self.write_effective_coefficients(theta, &mut coefficients);
+        check_outputs("an effective coefficient Theta_i", &coefficients)?;
+        let psi0 = coefficients.iter().zip(leaves).map(|(c, x)| c * x).sum();
+        crate::error::finite_result("Psi^0", psi0)
+    }
+
+    fn check_theta(&self, theta: &[f64]) -> Result<(), PolicyError> {
+        check_length("theta", self.parameter_count(), theta.len())?;
+        check_finite("theta", theta)
+    }
+
+    fn check_theta_and_leaves(&self, theta: &[f64], leaves: &[f64]) -> Result<(), PolicyError> {
+        self.check_theta(theta)?;
+        check_length("leaves", self.leaf_count(), leaves.len())?;
+        check_finite("leaves", leaves)
     }
 
     /// Parameters with layer 1 set to `top` and every lower layer set to one: then every
@@ -159,6 +281,14 @@ impl BinaryTree {
         let mut theta = vec![1.0; self.parameter_count()];
         theta[..2].copy_from_slice(&top);
         theta
+    }
+}
+
+/// [`PolicyError::Overflow`] naming `what` for the first non-finite entry of `out`.
+fn check_outputs(what: &'static str, out: &[f64]) -> Result<(), PolicyError> {
+    match out.iter().find(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(&value) => Err(PolicyError::Overflow { what, value }),
     }
 }
 
@@ -192,6 +322,20 @@ mod tests {
         );
     }
 
+    /// The closed form against the recursion of eq. 24 as written, one halving at a time, for
+    /// every j up to past the width of usize and indices up to its end.
+    #[test]
+    fn zeta_in_closed_form_is_the_recursion() {
+        let recursion = |j: usize, i: usize| (0..j).fold(i, |index, _| index.div_ceil(2));
+        let indices = [0, 1, 2, 3, 7, 17, 32, 1 << 40, (1 << 63) + 1, usize::MAX];
+        for j in 0..70 {
+            for i in indices {
+                assert_eq!(zeta(j, i), recursion(j, i), "zeta_{j}({i})");
+            }
+        }
+        assert_eq!(zeta(usize::MAX, 7), 1);
+    }
+
     #[test]
     fn layout_of_a_height_five_tree() {
         let tree = BinaryTree::new(5).unwrap();
@@ -199,7 +343,7 @@ mod tests {
         assert_eq!(tree.layer_range(1), 0..2);
         assert_eq!(tree.layer_range(2), 2..6);
         assert_eq!(tree.layer_range(5), 30..62);
-        assert_eq!(tree.parameter_index(3, 1), 6);
+        assert_eq!(tree.parameter_index(3, 1), Ok(6));
         assert_eq!(tree.layer_of(&(14..30)), Some(4));
         assert_eq!(tree.layer_of(&(0..62)), None);
         assert!(BinaryTree::new(0).is_err() && BinaryTree::new(17).is_err());
@@ -209,7 +353,7 @@ mod tests {
     fn theta_eq_32(tree: &BinaryTree, theta: &[f64], i: usize) -> f64 {
         let n = tree.height();
         (0..n)
-            .map(|m| theta[tree.parameter_index(n - m, zeta(m, i))])
+            .map(|m| theta[tree.parameter_index(n - m, zeta(m, i)).unwrap()])
             .product()
     }
 
@@ -218,9 +362,9 @@ mod tests {
         if n == tree.height() {
             return leaves[i - 1];
         }
-        theta[tree.parameter_index(n + 1, 2 * i - 1)]
+        theta[tree.parameter_index(n + 1, 2 * i - 1).unwrap()]
             * node_eq_23(tree, theta, leaves, n + 1, 2 * i - 1)
-            + theta[tree.parameter_index(n + 1, 2 * i)]
+            + theta[tree.parameter_index(n + 1, 2 * i).unwrap()]
                 * node_eq_23(tree, theta, leaves, n + 1, 2 * i)
     }
 
@@ -240,18 +384,18 @@ mod tests {
                 assert!((coefficients[i - 1] - literal).abs() < 1e-12 * (1.0 + literal.abs()));
             }
             let psi0: f64 = coefficients.iter().zip(&leaves).map(|(c, x)| c * x).sum();
-            assert!((tree.output(&theta, &leaves) - psi0).abs() < 1e-12);
+            assert!((tree.output(&theta, &leaves).unwrap() - psi0).abs() < 1e-12);
             let root = node_eq_23(&tree, &theta, &leaves, 0, 1);
             assert!(
                 (root - psi0).abs() < 1e-10 * (1.0 + psi0.abs()),
                 "height {height}"
             );
             let mut nodes = vec![0.0; tree.node_count()];
-            tree.node_outputs(&theta, &leaves, &mut nodes);
+            tree.node_outputs(&theta, &leaves, &mut nodes).unwrap();
             assert!((nodes[0] - psi0).abs() < 1e-10 * (1.0 + psi0.abs()));
             for n in 1..=height {
                 let mut basis = vec![0.0; 1 << n];
-                tree.layer_basis(&theta, &leaves, n, &mut basis);
+                tree.layer_basis(&theta, &leaves, n, &mut basis).unwrap();
                 let layer = &theta[tree.layer_range(n)];
                 let through_layer: f64 = layer.iter().zip(&basis).map(|(t, b)| t * b).sum();
                 assert!(
@@ -261,7 +405,7 @@ mod tests {
                 // And the node outputs agree with eq. 23 written recursively.
                 for i in 1..=(1 << n) {
                     let literal = node_eq_23(&tree, &theta, &leaves, n, i);
-                    let k = tree.parameter_index(n, i) + 1;
+                    let k = tree.parameter_index(n, i).unwrap() + 1;
                     assert!((nodes[k] - literal).abs() < 1e-10 * (1.0 + literal.abs()));
                 }
             }
@@ -277,12 +421,14 @@ mod tests {
         let leaves: Vec<f64> = (0..32).map(|_| rng.random()).collect();
         for n in 1..=5 {
             let mut basis = vec![0.0; 1 << n];
-            tree.layer_basis(&theta, &leaves, n, &mut basis);
+            tree.layer_basis(&theta, &leaves, n, &mut basis).unwrap();
             for (i, j) in tree.layer_range(n).enumerate() {
                 let (mut plus, mut minus) = (theta.clone(), theta.clone());
                 plus[j] += 1e-3;
                 minus[j] -= 1e-3;
-                let numeric = (tree.output(&plus, &leaves) - tree.output(&minus, &leaves)) / 2e-3;
+                let numeric = (tree.output(&plus, &leaves).unwrap()
+                    - tree.output(&minus, &leaves).unwrap())
+                    / 2e-3;
                 assert!(
                     (numeric - basis[i]).abs() < 1e-9,
                     "layer {n}, node {}",
