@@ -14,6 +14,16 @@ impl World {
     /// Whether a link of this world touches one of `walls`: its rectangle of half extents
     /// `link_length / 2 + contact_margin` by `link_width / 2 + contact_margin` meets a segment.
     pub(crate) fn touches_walls(&self, params: &SnakeParams, walls: &[Segment]) -> bool {
+        self.first_contact(params, walls).is_some()
+    }
+
+    /// The first (link, wall) pair, walls in order and links head first within a wall, for
+    /// which [`World::touches_walls`] holds.
+    pub(crate) fn first_contact(
+        &self,
+        params: &SnakeParams,
+        walls: &[Segment],
+    ) -> Option<(usize, usize)> {
         let hl = 0.5 * params.link_length + params.contact_margin;
         let hw = 0.5 * params.link_width + params.contact_margin;
         let reach2 = hl * hl + hw * hw;
@@ -36,24 +46,24 @@ impl World {
         // clear of every link: skip it before the exact box test.
         let clear = Point::new(reach + BOX_MARGIN, reach + BOX_MARGIN);
         let (box_lo, box_hi) = (lo - clear, hi + clear);
-        for w in walls {
+        for (wall, w) in walls.iter().enumerate() {
             if w.misses_box(box_lo, box_hi) {
                 continue;
             }
             if !w.meets_rectangle(box_centre, x_axis, half.x + reach, half.y + reach) {
                 continue;
             }
-            for state in &self.states {
+            for (link, state) in self.states.iter().enumerate() {
                 let c = state.centre();
                 // Cheap rejection by the link's bounding circle first.
                 if (w.closest_point(c) - c).norm_squared() > reach2 {
                     continue;
                 }
                 if w.meets_rectangle(c, state.axis(), hl, hw) {
-                    return true;
+                    return Some((link, wall));
                 }
             }
         }
-        false
+        None
     }
 }

@@ -39,10 +39,13 @@ mod snake;
 mod snapshot;
 mod world;
 
-pub use cpg::{Cpg, joint_target, wrap_angle};
+pub use cpg::{Cpg, MAX_PHASE, MIN_PHASE_STEP, joint_target, wrap_angle};
 pub use error::SnakeError;
 pub use geometry::{Point, Segment};
-pub use params::{F32_MAX_MAGNITUDE, F32_MIN_MAGNITUDE, MAX_COORDINATE, SnakeParams};
+pub use params::{
+    F32_MAX_MAGNITUDE, F32_MIN_MAGNITUDE, F32_MIN_SPACINGS, MAX_COORDINATE, MAX_HEADING,
+    SnakeParams,
+};
 pub use pose::{LinkPose, StartPose};
 pub use sensor::{Observation, SensorReading, sensor_reading};
 pub use snake::{Snake, StepReport};

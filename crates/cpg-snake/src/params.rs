@@ -2,7 +2,8 @@
 //! `docs/simulator.md` discusses them at length.
 
 use crate::SnakeError;
-use std::f64::consts::PI;
+use crate::cpg::{MAX_PHASE, MIN_PHASE_STEP, PHASE_RESOLUTION};
+use std::f64::consts::{PI, TAU};
 
 /// The most links a robot may have. The simulator keeps the joint targets of one control step
 /// in a fixed buffer of `MAX_LINKS - 1` entries, so that a step allocates nothing; the
@@ -18,6 +19,19 @@ pub const F32_MAX_MAGNITUDE: f64 = 1e15;
 /// 8e-6 m at 100 m, a few percent of what the robot travels in one control step; beyond it
 /// the motion would be rounded away (at x = 1e10 the robot cannot move at all).
 pub const MAX_COORDINATE: f64 = 100.0;
+
+/// The largest |heading| of a start pose, in radians. rapier receives each link's orientation
+/// as an f32 angle, which f32 resolves to 7.6e-6 rad at 100 rad (0.6 micrometres at the end
+/// of a 0.15 m link); at 1e10 rad it resolves 1024 rad, and the links' orientations no
+/// longer match their positions (at 1e300 the angle is infinite in f32).
+pub const MAX_HEADING: f64 = 100.0;
+
+/// How many f32 spacings a link's length and width, and a wall's length, must span at the
+/// coordinates where they are. The default robot's width at [`MAX_COORDINATE`] spans 1.3e4,
+/// and its motion in one control step (about 1.1 mm) 145; a robot scaled down until its
+/// links span fewer would move in steps rapier rounds (a link length of 1e-14 m at 50 m,
+/// below f32's spacing of 3.8e-6 m there, does not move at all).
+pub const F32_MIN_SPACINGS: f64 = 1e4;
 
 /// The parameter check's message for `links`, spelled from [`MAX_LINKS`] (checked by a test).
 const LINKS_RANGE: &str = "must be in 2..=64";
@@ -194,6 +208,7 @@ impl SnakeParams {
         finite("delta_omega", self.delta_omega)?;
         non_negative("contact_margin", self.contact_margin)?;
         positive("max_speed", self.max_speed)?;
+        self.validate_phases()?;
         // rapier computes in f32: a value that passes the f64 checks above may still become 0
         // or infinity there (a link mass of 1e-50 or 1e300), and then the robot stands still
         // without an error. Every number handed to rapier, and the physics time step, must
@@ -214,6 +229,7 @@ impl SnakeParams {
             ("max_torque", self.max_torque),
             ("contact_margin", self.contact_margin),
             ("max_speed", self.max_speed),
+            ("xi1", self.xi1),
         ] {
             let magnitude = value.abs();
             if magnitude != 0.0 && !(F32_MIN_MAGNITUDE..=F32_MAX_MAGNITUDE).contains(&magnitude) {
@@ -223,6 +239,71 @@ impl SnakeParams {
                     reason: "outside the range the f32 physics keeps accurate (magnitude 1e-15 to 1e15, or 0 where allowed)",
                 });
             }
+        }
+        Ok(())
+    }
+
+    /// The CPG's constants, eq. 26-27, against the rounding of the phase sums they enter
+    /// (`cpg.rs`): the joint amplitude xi1 within a half turn, the phase of eq. 26 within
+    /// [`MAX_PHASE`], the two increments of eq. 27 (omega0 and omega0 + delta_omega) 0 or
+    /// between [`MIN_PHASE_STEP`] and [`MAX_PHASE`] in magnitude, and delta_omega 0 or not
+    /// lost against omega0.
+    fn validate_phases(&self) -> Result<(), SnakeError> {
+        let invalid = |name, value, reason| {
+            Err(SnakeError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if self.xi1.abs() > PI {
+            return invalid(
+                "xi1",
+                self.xi1,
+                "must be at most pi in magnitude: a joint's angle, which the servo measures in [-pi, pi], cannot follow a larger wave",
+            );
+        }
+        if self.xi3.abs() > MAX_PHASE {
+            return invalid(
+                "xi3",
+                self.xi3,
+                "exceeds MAX_PHASE (2 pi 1e9 rad) in magnitude, where the phase Lambda + i xi2 + xi3 of eq. 26 loses Lambda to rounding",
+            );
+        }
+        let phase = TAU + (self.links - 1) as f64 * self.xi2.abs() + self.xi3.abs();
+        if phase > MAX_PHASE {
+            return invalid(
+                "xi2",
+                self.xi2,
+                "makes the phase of eq. 26, up to 2 pi + (links - 1) |xi2| + |xi3|, exceed MAX_PHASE (2 pi 1e9 rad), where it loses Lambda to rounding",
+            );
+        }
+        for (name, omega) in [
+            ("omega0", self.omega0),
+            ("omega0 + delta_omega", self.omega0 + self.delta_omega),
+        ] {
+            if omega.abs() > MAX_PHASE {
+                return invalid(
+                    name,
+                    omega,
+                    "exceeds MAX_PHASE (2 pi 1e9 rad) in magnitude: Lambda + omega of eq. 27 would lose Lambda, and the CPG would stand still",
+                );
+            }
+            if omega != 0.0 && omega.abs() < MIN_PHASE_STEP {
+                return invalid(
+                    name,
+                    omega,
+                    "is below MIN_PHASE_STEP (2 pi 1e-9 rad) in magnitude and not 0: Lambda + omega of eq. 27 would lose omega, and the CPG would stand still",
+                );
+            }
+        }
+        if self.delta_omega != 0.0 && self.delta_omega.abs() < PHASE_RESOLUTION * self.omega0.abs()
+        {
+            return invalid(
+                "delta_omega",
+                self.delta_omega,
+                "is below 1e-9 of omega0 in magnitude and not 0: omega0 + delta_omega would round to omega0, and an impulse would do nothing",
+            );
         }
         Ok(())
     }

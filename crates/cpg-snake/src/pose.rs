@@ -1,8 +1,9 @@
 //! Where the robot stands: the start pose handed in by the caller, the pose of one link, and the
 //! resting posture of the whole body at a CPG phase.
 
-use crate::cpg::joint_target;
+use crate::cpg::{MAX_PHASE, target_angle};
 use crate::geometry::Point;
+use crate::params::MAX_HEADING;
 use crate::{MAX_COORDINATE, SnakeError, SnakeParams};
 
 /// Where to put the robot: the head link's centre and the heading of the body axis.
@@ -28,27 +29,48 @@ pub struct LinkPose {
 }
 
 impl StartPose {
-    /// The pose itself if every number in it is finite.
+    /// The pose itself if every number in it is finite and in range: the head within
+    /// [`MAX_COORDINATE`] of the origin on each axis, the heading within [`MAX_HEADING`] and
+    /// the CPG phase within [`MAX_PHASE`].
     pub(crate) fn checked(self) -> Result<Self, SnakeError> {
-        if !self.head.is_finite() {
-            return Err(SnakeError::InvalidPose {
-                reason: "non-finite head position",
-            });
-        }
-        if self.head.x.abs() > MAX_COORDINATE || self.head.y.abs() > MAX_COORDINATE {
-            return Err(SnakeError::InvalidPose {
-                reason: "head position farther than MAX_COORDINATE (100 m) from the origin, where f32 physics would round the motion away",
-            });
+        let invalid = |what, value, reason| {
+            Err(SnakeError::InvalidPose {
+                what,
+                value,
+                reason,
+            })
+        };
+        for (what, value) in [("head.x", self.head.x), ("head.y", self.head.y)] {
+            if !value.is_finite() {
+                return invalid(what, value, "is not finite");
+            }
+            if value.abs() > MAX_COORDINATE {
+                return invalid(
+                    what,
+                    value,
+                    "is farther than MAX_COORDINATE (100 m) from the origin, where f32 physics would round the motion away",
+                );
+            }
         }
         if !self.heading.is_finite() {
-            return Err(SnakeError::InvalidPose {
-                reason: "non-finite heading",
-            });
+            return invalid("heading", self.heading, "is not finite");
+        }
+        if self.heading.abs() > MAX_HEADING {
+            return invalid(
+                "heading",
+                self.heading,
+                "exceeds MAX_HEADING (100 rad) in magnitude, where rapier's f32 rounds the links' orientations away from their positions",
+            );
         }
         if !self.lambda.is_finite() {
-            return Err(SnakeError::InvalidPose {
-                reason: "non-finite CPG phase",
-            });
+            return invalid("lambda", self.lambda, "is not finite (the CPG phase)");
+        }
+        if self.lambda.abs() > MAX_PHASE {
+            return invalid(
+                "lambda",
+                self.lambda,
+                "exceeds MAX_PHASE (2 pi 1e9 rad) in magnitude, where its remainder into [0, 2 pi) is rounding noise",
+            );
         }
         Ok(self)
     }
@@ -60,7 +82,7 @@ pub(crate) fn posture(params: &SnakeParams, pose: &StartPose) -> Vec<LinkPose> {
     let n_joints = params.links - 1;
     let mut angles = vec![0.0_f64; params.links];
     for j in 0..n_joints {
-        let phi = joint_target(
+        let phi = target_angle(
             pose.lambda,
             n_joints - j,
             params.xi1,

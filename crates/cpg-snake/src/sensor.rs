@@ -1,9 +1,9 @@
 //! The wall sensor of section 4.1: the observation `(Lambda, d, nu)` and the reading behind it.
 
-use crate::SnakeError;
-use crate::cpg::wrap_angle;
+use crate::cpg::wrap;
 use crate::geometry::{Point, Segment};
-use crate::world::World;
+use crate::world::{World, check_walls, largest_coordinate};
+use crate::{MAX_COORDINATE, SnakeError};
 
 /// What the actor sees, the paper's `s = [Lambda, d, nu]'` (section 4.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,35 +39,34 @@ pub struct SensorReading {
 /// The sensor reading for a body at `com` with unit `axis` and sensor point `sensor_point`.
 /// Exposed for tests against hand-computed geometry.
 ///
+/// The scene is held to the simulator's rules, so that the squared distances stay far from
+/// overflow (a wall at x = 1e300 gave d = inf): the walls as [`crate::Snake::new`] checks
+/// them, and the points within [`MAX_COORDINATE`] of the origin on each axis.
+///
 /// Errors: [`SnakeError::NoWalls`] for no walls (there is no nearest wall, and the distance
-/// would be infinite), [`SnakeError::InvalidSensorInput`] for a non-finite point or axis, or
-/// a zero axis, [`SnakeError::InvalidWall`] for a non-finite wall end point.
+/// would be infinite), [`SnakeError::InvalidWall`] or [`SnakeError::WallTooShort`] for a wall
+/// the simulator refuses, [`SnakeError::InvalidSensorInput`] for a point or axis that is not
+/// finite, a point beyond [`MAX_COORDINATE`], or an axis of zero length.
 pub fn sensor_reading(
     walls: &[Segment],
     com: Point,
     axis: Point,
     sensor_point: Point,
 ) -> Result<SensorReading, SnakeError> {
-    if walls.is_empty() {
-        return Err(SnakeError::NoWalls);
-    }
-    if let Some(index) = walls
-        .iter()
-        .position(|w| !(w.a.is_finite() && w.b.is_finite()))
-    {
-        return Err(SnakeError::InvalidWall {
-            index,
-            reason: "non-finite end point",
-        });
-    }
+    check_walls(walls)?;
     if !(com.is_finite() && axis.is_finite() && sensor_point.is_finite()) {
         return Err(SnakeError::InvalidSensorInput {
             reason: "a point or the axis is not finite",
         });
     }
+    if largest_coordinate([com, sensor_point]) > MAX_COORDINATE {
+        return Err(SnakeError::InvalidSensorInput {
+            reason: "a point lies farther than MAX_COORDINATE (100 m) from the origin",
+        });
+    }
     if axis.norm() == 0.0 {
         return Err(SnakeError::InvalidSensorInput {
-            reason: "the axis is the zero vector",
+            reason: "the axis is the zero vector, or so short that its squared length underflows to 0",
         });
     }
     Ok(nearest_wall(walls, com, axis, sensor_point))
@@ -88,7 +87,7 @@ fn nearest_wall(walls: &[Segment], com: Point, axis: Point, sensor_point: Point)
     let d = d2.sqrt();
     let v = q - sensor_point;
     let nu = if d > 0.0 {
-        wrap_angle(axis.cross(v).atan2(axis.dot(v)))
+        wrap(axis.cross(v).atan2(axis.dot(v)))
     } else {
         0.0
     };

@@ -6,10 +6,10 @@ use crate::fingerprint::fingerprint;
 use crate::forces::{Drive, apply_forces};
 use crate::geometry::{Point, Segment};
 use crate::params::MAX_LINKS;
-use crate::pose::{LinkPose, StartPose};
+use crate::pose::{LinkPose, StartPose, posture};
 use crate::sensor::{Observation, SensorReading};
 use crate::snapshot::Snapshot;
-use crate::world::{World, check_walls, relative_angle};
+use crate::world::{World, check_scale, check_walls, relative_angle};
 use crate::{SnakeError, SnakeParams};
 use rapier2d::prelude::*;
 
@@ -53,8 +53,10 @@ impl std::fmt::Debug for Snake {
 impl Snake {
     /// A robot with `params` among `walls`, placed at `pose`.
     ///
-    /// Errors: [`SnakeError::InvalidParameter`], [`SnakeError::InvalidWall`],
-    /// [`SnakeError::NoWalls`], [`SnakeError::InvalidPose`].
+    /// Errors: [`SnakeError::InvalidParameter`]; [`SnakeError::InvalidWall`],
+    /// [`SnakeError::WallTooShort`] and [`SnakeError::NoWalls`] for the walls; for the
+    /// placement (as [`Snake::place`]) [`SnakeError::InvalidPose`],
+    /// [`SnakeError::LengthBelowResolution`] and [`SnakeError::StartsInContact`].
     pub fn new(
         params: SnakeParams,
         walls: &[Segment],
@@ -69,9 +71,9 @@ impl Snake {
         };
         integration.min_ccd_dt = integration.dt / 100.0;
         let fingerprint = fingerprint(&params, walls);
-        let world = World::build(&params, walls, &pose.checked()?);
+        let world = placed(&params, walls, pose)?;
         let mut snake = Self {
-            cpg: Cpg::new(pose.lambda),
+            cpg: Cpg::starting_at(pose.lambda),
             params,
             walls: walls.to_vec(),
             world,
@@ -86,11 +88,17 @@ impl Snake {
     }
 
     /// Puts the robot at `pose`, at rest, and resets the step counter to 0.
+    ///
+    /// Errors, leaving the robot where it was: [`SnakeError::InvalidPose`] for a head
+    /// coordinate beyond [`crate::MAX_COORDINATE`], a heading beyond [`crate::MAX_HEADING`], a
+    /// phase beyond [`crate::MAX_PHASE`] (or any of them not finite), or a body that trails
+    /// beyond [`crate::MAX_COORDINATE`]; [`SnakeError::LengthBelowResolution`] for links that
+    /// f32 cannot resolve at the scene's coordinates; [`SnakeError::StartsInContact`] when a
+    /// link would touch a wall before the first step.
     pub fn place(&mut self, pose: StartPose) -> Result<(), SnakeError> {
-        let pose = pose.checked()?;
-        self.world = World::build(&self.params, &self.walls, &pose);
+        self.world = placed(&self.params, &self.walls, pose)?;
         self.pipeline = PhysicsPipeline::new();
-        self.cpg = Cpg::new(pose.lambda);
+        self.cpg = Cpg::starting_at(pose.lambda);
         self.step = 0;
         self.contact = self.compute_contact();
         Ok(())
@@ -129,7 +137,7 @@ impl Snake {
             self.world.step(&mut self.pipeline, &self.integration);
         }
         let omega = p.omega0 + action as f64 * p.delta_omega;
-        self.cpg.advance(omega);
+        self.cpg.step(omega);
         self.check_state()?;
         self.step += 1;
         self.contact = self.compute_contact();
@@ -279,5 +287,19 @@ impl Snake {
 
     fn compute_contact(&self) -> bool {
         self.world.touches_walls(&self.params, &self.walls)
+    }
+}
+
+/// The world with the robot at `pose` among `walls`, for parameters and walls already
+/// checked: the pose is checked, then its posture against the scene (body within reach of
+/// f32, links resolved at the scene's coordinates), then the contact test at placement.
+fn placed(params: &SnakeParams, walls: &[Segment], pose: StartPose) -> Result<World, SnakeError> {
+    let pose = pose.checked()?;
+    let links = posture(params, &pose);
+    check_scale(params, walls, &links)?;
+    let world = World::build(params, walls, &links);
+    match world.first_contact(params, walls) {
+        Some((link, wall)) => Err(SnakeError::StartsInContact { link, wall }),
+        None => Ok(world),
     }
 }

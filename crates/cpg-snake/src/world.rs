@@ -2,7 +2,8 @@
 
 use crate::fast_atan2::atan2;
 use crate::geometry::{Point, Segment};
-use crate::pose::{StartPose, posture};
+use crate::params::F32_MIN_SPACINGS;
+use crate::pose::LinkPose;
 use crate::{MAX_COORDINATE, SnakeError, SnakeParams};
 use rapier2d::prelude::*;
 
@@ -67,7 +68,9 @@ impl LinkState {
     }
 }
 
-/// Checks that every wall has finite end points and a length, and that there is at least one.
+/// Checks that every wall has finite end points within [`MAX_COORDINATE`] and a length that f32
+/// resolves at its coordinates (at least [`F32_MIN_SPACINGS`] spacings of f32 at its farther
+/// end point), and that there is at least one.
 pub(crate) fn check_walls(walls: &[Segment]) -> Result<(), SnakeError> {
     if walls.is_empty() {
         return Err(SnakeError::NoWalls);
@@ -92,14 +95,83 @@ pub(crate) fn check_walls(walls: &[Segment]) -> Result<(), SnakeError> {
                 reason: "zero length",
             });
         }
+        let minimum = F32_MIN_SPACINGS * f32_spacing(largest_coordinate([w.a, w.b]));
+        if w.length() < minimum {
+            return Err(SnakeError::WallTooShort {
+                index,
+                length: w.length(),
+                minimum,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The distance from |x| to the next larger f32: the resolution of rapier's coordinates there.
+pub(crate) fn f32_spacing(x: f64) -> f64 {
+    let v = x.abs() as f32;
+    (v.next_up() - v) as f64
+}
+
+/// The largest |x| or |y| of `points`.
+pub(crate) fn largest_coordinate(points: impl IntoIterator<Item = Point>) -> f64 {
+    points
+        .into_iter()
+        .fold(0.0, |m: f64, p| m.max(p.x.abs()).max(p.y.abs()))
+}
+
+/// Checks the placed links against the scene they are placed in: every link centre within
+/// [`MAX_COORDINATE`], and the link length and width at least [`F32_MIN_SPACINGS`] spacings
+/// of f32 at the scene's largest coordinate (walls and link centres), so that rapier resolves
+/// the links, and their motion, wherever in the scene the robot goes.
+pub(crate) fn check_scale(
+    params: &SnakeParams,
+    walls: &[Segment],
+    links: &[LinkPose],
+) -> Result<(), SnakeError> {
+    for l in links {
+        for (what, value) in [
+            ("a link centre's x", l.centre.x),
+            ("a link centre's y", l.centre.y),
+        ] {
+            if value.abs() > MAX_COORDINATE {
+                return Err(SnakeError::InvalidPose {
+                    what,
+                    value,
+                    reason: "lies farther than MAX_COORDINATE (100 m) from the origin: the body trails beyond where f32 physics resolves the motion",
+                });
+            }
+        }
+    }
+    let coordinate = largest_coordinate(
+        walls
+            .iter()
+            .flat_map(|w| [w.a, w.b])
+            .chain(links.iter().map(|l| l.centre)),
+    );
+    let spacing = f32_spacing(coordinate);
+    let minimum = F32_MIN_SPACINGS * spacing;
+    for (name, value) in [
+        ("link_length", params.link_length),
+        ("link_width", params.link_width),
+    ] {
+        if value < minimum {
+            return Err(SnakeError::LengthBelowResolution {
+                name,
+                value,
+                coordinate,
+                spacing,
+                minimum,
+            });
+        }
     }
     Ok(())
 }
 
 impl World {
-    /// The walls as fixed segments and the links at rest in the posture of `pose`, joined by
-    /// revolute joints at their ends.
-    pub(crate) fn build(params: &SnakeParams, walls: &[Segment], pose: &StartPose) -> Self {
+    /// The walls as fixed segments and the links at rest at `links` (the posture of a start
+    /// pose), joined by revolute joints at their ends.
+    pub(crate) fn build(params: &SnakeParams, walls: &[Segment], links: &[LinkPose]) -> Self {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut impulse_joints = ImpulseJointSet::new();
@@ -122,8 +194,9 @@ impl World {
         let hw = (0.5 * params.link_width) as Real;
         let area = (params.link_length * params.link_width) as Real;
         let density = params.link_mass as Real / area;
+        let poses = links;
         let mut links = Vec::with_capacity(params.links);
-        for l in posture(params, pose) {
+        for l in poses {
             let rb = RigidBodyBuilder::dynamic()
                 .translation(Vector::new(l.centre.x as Real, l.centre.y as Real))
                 .rotation(l.angle as Real)

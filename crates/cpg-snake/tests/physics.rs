@@ -245,9 +245,12 @@ fn contact_is_detected_when_running_into_a_wall_and_not_before() {
     // About 0.9 m to go at about 1.1 mm per step.
     let t = hit.expect("no contact within 3000 steps");
     assert!((500..1500).contains(&t), "contact at step {t}");
-    // A robot placed across a wall touches it at once.
-    let s = Snake::new(SnakeParams::default(), &walls, pose(0.0, 1.0, FRAC_PI_2)).unwrap();
-    assert!(s.in_contact());
+    // A robot placed across a wall would touch it before its first step: refused, naming
+    // the head and the wall.
+    assert_eq!(
+        Snake::new(SnakeParams::default(), &walls, pose(0.0, 1.0, FRAC_PI_2)).unwrap_err(),
+        SnakeError::StartsInContact { link: 0, wall: 0 }
+    );
 }
 
 #[test]
