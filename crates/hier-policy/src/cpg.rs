@@ -16,7 +16,7 @@ use nac::{Policy, logistic, softplus};
 use rand::Rng;
 
 use crate::PolicyError;
-use crate::error::{check_finite, check_length};
+use crate::error::{check_finite, check_length, finite_result};
 use crate::gaussians::{EIGHT, LEAVES, write_eight_basis, write_leaf_basis};
 
 /// The paper's initial example parameters theta^b of section 4.2 (eq. 30 form): the robot soon
@@ -236,9 +236,10 @@ impl FlatCpgPolicy {
     }
 
     /// [`FlatCpgPolicy::psi0`] with every check: theta's length ([`PolicyError::Length`]),
-    /// finite parameters ([`PolicyError::NonFinite`]) and the observation
-    /// ([`CpgObservation::validate`]). Psi^0 is then finite: the basis values are at most 1
-    /// in magnitude and sum to at most 1, so |Psi^0| <= max |theta_i|.
+    /// finite parameters ([`PolicyError::NonFinite`]), the observation
+    /// ([`CpgObservation::validate`]) and a finite result ([`PolicyError::Overflow`]). The
+    /// basis values are at most 1 in magnitude and sum to at most 1, so |Psi^0| <= max
+    /// |theta_i| up to rounding, and only parameters within rounding of `f64::MAX` overflow.
     pub fn checked_psi0(
         &self,
         theta: &[f64],
@@ -247,7 +248,7 @@ impl FlatCpgPolicy {
         check_length("theta", self.dim(), theta.len())?;
         check_finite("theta", theta)?;
         observation.validate()?;
-        Ok(self.psi0_unchecked(theta, observation))
+        finite_result("Psi^0", self.psi0_unchecked(theta, observation))
     }
 
     fn psi0_unchecked(&self, theta: &[f64], observation: &CpgObservation) -> f64 {

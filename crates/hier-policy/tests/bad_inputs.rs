@@ -583,11 +583,15 @@ proptest! {
             prop_assert!(psi0.is_finite() && (0.0..=1.0).contains(&p), "{psi0} {p}");
             prop_assert_eq!(Some(psi0.to_bits()), unchecked.map(f64::to_bits));
         } else {
+            // Beyond the inputs' checks only an overflow refuses: for the tree a product of
+            // five parameters, for the flat forms parameters within rounding of f64::MAX.
+            let near_max = theta.iter().any(|t| t.abs() > 1e307);
             prop_assert!(
                 theta.len() != dim
                     || theta.iter().any(|t| !t.is_finite())
                     || o.validate().is_err()
-                    || dim == 62,
+                    || dim == 62
+                    || near_max,
                 "refused {theta:?} at {o:?}"
             );
         }
