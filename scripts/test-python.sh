@@ -38,6 +38,7 @@ fi
 
 # Build the extension in release mode and install the package (maturin is a pinned
 # requirement, so no isolated build environment is needed).
+echo "test-python: building the extension in release mode (pip install ./python); this may take a few minutes and prints nothing meanwhile (pip install -v ./python shows cargo's progress)"
 python -m pip install --quiet --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python
 
 # Run from the repository root so that python/offnac (without the compiled module) is not on

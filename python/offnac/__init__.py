@@ -25,6 +25,23 @@ Example::
         obs, reward, terminated, truncated, info = env.step(policy.sample(obs, rng))
 """
 
+import os as _os
+
+try:
+    from . import _native
+except ImportError as _error:
+    # Python puts the current directory first on sys.path, so from inside python/ the
+    # source tree python/offnac shadows the installed package; it has no compiled _native.
+    _here = _os.path.dirname(_os.path.abspath(__file__))
+    raise ImportError(
+        f"offnac's compiled extension offnac._native was not found in {_here}. If that is the "
+        "repository's source tree (python/offnac), it shadows the installed package because "
+        "Python looks in the current directory first: run Python from another directory (the "
+        "repository root, say), or build the extension into the source tree with "
+        "`maturin develop --release -m python/pyproject.toml`. Otherwise install the package "
+        "with `pip install ./python`."
+    ) from _error
+
 from gymnasium.envs.registration import register, registry
 
 from . import agents, critics

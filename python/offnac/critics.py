@@ -59,6 +59,49 @@ def _optional(name: str, value: ArrayLike | None) -> np.ndarray | None:
     return None if value is None else _array(name, value, 1)
 
 
+def _shape(x: np.ndarray) -> str:
+    return " x ".join(str(n) for n in x.shape) if x.ndim > 1 else f"{x.shape[0]} entries"
+
+
+def _rows(name: str, x: np.ndarray, rows: int, what: str, t: int) -> None:
+    """``x`` must have ``rows`` rows (``what``, e.g. "T + 1"), given the T rewards."""
+    if x.shape[0] != rows:
+        found = f"shape {_shape(x)}" if x.ndim > 1 else f"{x.shape[0]} entries"
+        raise ValueError(
+            f"{name} has {found}, but rewards has T = {t} entries (r_1 .. r_T), so {name} "
+            f"must have {what} = {rows} {'rows' if x.ndim > 1 else 'entries'}"
+        )
+
+
+def _columns(name: str, x: np.ndarray, columns: int, what: str) -> None:
+    if x.shape[1] != columns:
+        raise ValueError(f"{name} has shape {_shape(x)}, but {what} is {columns}: it must have {columns} columns")
+
+
+def _integer(name: str, value: object, low: int) -> int:
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
+    if value < low:
+        raise ValueError(f"{name} must be at least {low}, got {value}")
+    return int(value)
+
+
+def _real(name: str, value: object) -> float:
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    return float(value)
+
+
+def _end(end: object) -> str:
+    if not isinstance(end, str) or end not in ("terminal", "truncated"):
+        raise ValueError(f'end must be "terminal" or "truncated", got {end!r}')
+    return end
+
+
 @dataclass(frozen=True)
 class Solution:
     """A solved critic."""
@@ -88,11 +131,13 @@ class _Trajectories:
     def __init__(
         self, dim: int, *, gamma: float, lam: float, delta: float, restart: str, recursive: bool
     ) -> None:
-        self._native = _native.NativeCritic(
-            int(dim), float(gamma), float(lam), float(delta), restart, recursive
-        )
-        self.dim = int(dim)
-        self.gamma, self.lam, self.delta, self.restart = float(gamma), float(lam), float(delta), restart
+        dim = _integer("dim (the feature dimension q)", dim, 1)
+        gamma, lam, delta = _real("gamma", gamma), _real("lam", lam), _real("delta", delta)
+        if not isinstance(restart, str):
+            raise ValueError(f'restart must be "state" or "algorithm1", got {restart!r}')
+        self._native = _native.NativeCritic(dim, gamma, lam, delta, restart, recursive)
+        self.dim = dim
+        self.gamma, self.lam, self.delta, self.restart = gamma, lam, delta, restart
 
     def add(
         self,
@@ -112,15 +157,26 @@ class _Trajectories:
             start_weights: g_0 .. g_{T-1}, shape (T,); default g_0 = 1, g_t = 0 after.
             end: ``"truncated"`` or ``"terminal"``.
 
-        A refused trajectory leaves the critic unchanged.
+        The shapes are checked in this order, each error naming the array that does not fit:
+        rewards define T; features must be (T + 1) x q; rho T + 1 (or T when terminal);
+        start_weights T. A refused trajectory leaves the critic unchanged.
         """
-        self._native.add_q(
-            _array("features", features, 2),
-            _array("rewards", rewards, 1),
-            _optional("rho", rho),
-            _optional("start_weights", start_weights),
-            end,
-        )
+        end = _end(end)
+        r = _array("rewards", rewards, 1)
+        t = r.shape[0]
+        phi = _array("features", features, 2)
+        _rows("features", phi, t + 1, "T + 1 (phi_0 .. phi_T)", t)
+        _columns("features", phi, self.dim, "the critic's dimension q")
+        rho_ = _optional("rho", rho)
+        if rho_ is not None and not (
+            rho_.shape[0] == t + 1 or (end == "terminal" and rho_.shape[0] == t)
+        ):
+            allowed = "T + 1 or T (terminal)" if end == "terminal" else "T + 1 (rho_0 .. rho_T)"
+            _rows("rho", rho_, t + 1, allowed, t)
+        g = _optional("start_weights", start_weights)
+        if g is not None:
+            _rows("start_weights", g, t, "T (g_0 .. g_{T-1})", t)
+        self._native.add_q(phi, r, rho_, g, end)
         return self
 
     def add_advantage(
@@ -143,16 +199,30 @@ class _Trajectories:
             start_weights: g_0 .. g_{T-1}, shape (T,); default g_0 = 1.
             end: ``"truncated"`` or ``"terminal"``.
 
-        A refused trajectory leaves the critic unchanged.
+        The shapes are checked in this order, each error naming the array that does not fit:
+        rewards define T; state_features must be (T + 1) x p; advantage_features T x m with
+        p + m = q; rho and start_weights T. A refused trajectory leaves the critic unchanged.
         """
-        self._native.add_advantage(
-            _array("state_features", state_features, 2),
-            _array("advantage_features", advantage_features, 2),
-            _array("rewards", rewards, 1),
-            _optional("rho", rho),
-            _optional("start_weights", start_weights),
-            end,
-        )
+        end = _end(end)
+        r = _array("rewards", rewards, 1)
+        t = r.shape[0]
+        psi = _array("state_features", state_features, 2)
+        _rows("state_features", psi, t + 1, "T + 1 (psi_0 .. psi_T)", t)
+        adv = _array("advantage_features", advantage_features, 2)
+        _rows("advantage_features", adv, t, "T (adv_0 .. adv_{T-1})", t)
+        p, m = psi.shape[1], adv.shape[1]
+        if p + m != self.dim:
+            raise ValueError(
+                f"state_features has {p} columns (p) and advantage_features {m} (m), but "
+                f"p + m must be the critic's dimension q = {self.dim}"
+            )
+        rho_ = _optional("rho", rho)
+        if rho_ is not None:
+            _rows("rho", rho_, t, "T (rho_0 .. rho_{T-1})", t)
+        g = _optional("start_weights", start_weights)
+        if g is not None:
+            _rows("start_weights", g, t, "T (g_0 .. g_{T-1})", t)
+        self._native.add_advantage(psi, adv, r, rho_, g, end)
         return self
 
 

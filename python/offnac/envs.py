@@ -56,6 +56,55 @@ def _check_render_mode(render_mode: str | None, allowed: list[str]) -> None:
         raise ValueError(f"render_mode must be None or one of {allowed}, got {render_mode!r}")
 
 
+#: Accepted start distributions (``start`` argument).
+STARTS = ("first_straight", "two_sections")
+#: Range of ``width`` and ``height`` of the picture, in pixels.
+RENDER_MIN, RENDER_MAX = 16, 4096
+#: Most sub-environments of one vector environment (each holds a simulator of tens of kB and
+#: steps at about 8 us; more would not fit a step into a useful time).
+MAX_NUM_ENVS = 65_536
+#: Most threads of one vector environment.
+MAX_NUM_THREADS = 1024
+
+
+def _integer(name: str, value: Any, low: int, high: int | None = None) -> int:
+    """``value`` as an int in [low, high]: a Python or numpy integer, never a bool, a float
+    or a string; otherwise ``ValueError`` naming the argument and the value."""
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
+    value = int(value)
+    if value < low or (high is not None and value > high):
+        bounds = f"at least {low}" if high is None else f"from {low} to {high}"
+        raise ValueError(f"{name} must be {bounds}, got {value}")
+    return value
+
+
+def _real(name: str, value: Any) -> float:
+    """``value`` as a finite float: a Python or numpy real number, never a bool or a string."""
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    value = float(value)
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return value
+
+
+def _start(value: Any) -> str:
+    if not isinstance(value, str) or value not in STARTS:
+        raise ValueError(
+            f"start must be one of {list(STARTS)} (the start distribution), got {value!r}"
+        )
+    return value
+
+
+def _render_size(name: str, value: Any) -> int:
+    return _integer(name, value, RENDER_MIN, RENDER_MAX)
+
+
 class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
     """The snake robot of the paper's section 4 in the crank course (figure 3).
 
@@ -73,6 +122,14 @@ class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
     same actions. ``info`` holds ``passes`` (this episode), ``contacts`` (wall contacts this
     episode, 0 or 1), ``head`` (the head link's centre, m) and ``progress`` (along the centre
     line, m).
+
+    The environment can be pickled and deep-copied (for ``gymnasium.vector.AsyncVectorEnv``
+    and ``multiprocessing``), before, during and between episodes. A copy keeps the
+    constructor's arguments, :attr:`np_random` with its state, and the episode in progress:
+    the native task is rebuilt from the arguments and the episode is replayed from its task
+    seed and its actions (the simulator is deterministic, so the copy's state is the
+    original's bit for bit, and both go on identically). Replaying costs about the time the
+    episode took to step (some 8 us per step); the record is one byte per step.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -86,18 +143,30 @@ class CrankCourseEnv(gym.Env[np.ndarray, np.int64]):
         pass_reward: float = 0.0,
     ) -> None:
         _check_render_mode(render_mode, self.metadata["render_modes"])
-        pass_reward = float(pass_reward)
-        if not np.isfinite(pass_reward):
-            raise ValueError(f"pass_reward must be finite, got {pass_reward}")
-        self.pass_reward = pass_reward
+        self.pass_reward = _real("pass_reward", pass_reward)
         self._passes = 0
-        self._core = _native.CrankCore(start)
-        self.start = start
+        self.start = _start(start)
+        self._core = _native.CrankCore(self.start)
         self.render_mode = render_mode
-        self.width = int(width)
-        self.height = int(height)
+        self.width = _render_size("width", width)
+        self.height = _render_size("height", height)
         self.observation_space = observation_space()
         self.action_space = spaces.Discrete(2)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_core"]
+        # (task seed, actions as bytes) of the episode in progress, or None before any reset.
+        state["_episode"] = self._core.history()
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state = dict(state)
+        episode = state.pop("_episode")
+        self.__dict__.update(state)
+        self._core = _native.CrankCore(self.start)
+        if episode is not None:
+            self._core.replay(*episode)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -159,23 +228,23 @@ class CrankCourseVectorEnv(VectorEnv):
         pass_reward: float = 0.0,
     ) -> None:
         _check_render_mode(render_mode, self.metadata["render_modes"])
-        pass_reward = float(pass_reward)
-        if not np.isfinite(pass_reward):
-            raise ValueError(f"pass_reward must be finite, got {pass_reward}")
-        self.pass_reward = pass_reward
-        if max_episode_steps is not None and max_episode_steps < 0:
-            # gymnasium.make's convention: -1 means no time limit.
-            max_episode_steps = None
-        self._core = _native.CrankVectorCore(
-            int(num_envs), start, max_episode_steps, int(num_threads)
-        )
-        self.num_envs = int(num_envs)
-        self.start = start
+        self.pass_reward = _real("pass_reward", pass_reward)
+        self.num_envs = _integer("num_envs", num_envs, 1, MAX_NUM_ENVS)
+        self.num_threads = _integer("num_threads", num_threads, 1, MAX_NUM_THREADS)
+        if max_episode_steps is not None:
+            if isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps == -1:
+                # gymnasium.make's convention: -1 means no time limit.
+                max_episode_steps = None
+            else:
+                max_episode_steps = _integer("max_episode_steps", max_episode_steps, 1, 2**63 - 1)
         self.max_episode_steps = max_episode_steps
-        self.num_threads = int(num_threads)
+        self.start = _start(start)
         self.render_mode = render_mode
-        self.width = int(width)
-        self.height = int(height)
+        self.width = _render_size("width", width)
+        self.height = _render_size("height", height)
+        self._core = _native.CrankVectorCore(
+            self.num_envs, self.start, max_episode_steps, self.num_threads
+        )
         self.single_observation_space = observation_space()
         self.single_action_space = spaces.Discrete(2)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -243,8 +312,14 @@ class CrankCourseVectorEnv(VectorEnv):
         """Sub-environment i's generator (made by the first reset)."""
         rng = self._rngs[i]
         if rng is None:
-            raise RuntimeError("the vector environment must be reset before it is stepped")
+            raise RuntimeError("no episode has begun: call reset() before step()")
         return rng
+
+    def __getstate__(self) -> dict[str, Any]:
+        raise TypeError(
+            "CrankCourseVectorEnv cannot be pickled or copied (it owns its worker threads): "
+            "make it in the process that uses it, or pickle CrankCourseEnv instances"
+        )
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One picture per sub-environment (``render_mode="rgb_array"``)."""
@@ -271,11 +346,20 @@ class CrankCoursePaperEnv(gym.Env[np.ndarray, np.int64]):
     reset without one draws it from :attr:`np_random`), and kept across episodes, as a
     reproduction keeps it; ``experiment`` picks the task of ``"table1"`` (the default),
     ``"table2"`` or ``"table4"``. ``info["raw"]`` is (Lambda, d, nu) in float64.
+
+    It can be pickled and deep-copied before its first reset (the copy is made anew from
+    ``experiment``, with :attr:`np_random` as it was), not after: its task lives across
+    episodes, and replaying a reproduction's history is not offered. Pickling it after a
+    reset raises ``TypeError``.
     """
 
     metadata = {"render_modes": [], "render_fps": 50}
 
     def __init__(self, experiment: str = "table1") -> None:
+        if not isinstance(experiment, str):
+            raise ValueError(
+                f"experiment must be \"table1\", \"table2\" or \"table4\", got {experiment!r}"
+            )
         self._core = _native.CrankPaperCore(experiment)
         #: One control step for a learner that reads the paper's observation: (Lambda, d, nu,
         #: reward, terminated, truncated, contact, passed), without the Gymnasium observation
@@ -311,6 +395,21 @@ class CrankCoursePaperEnv(gym.Env[np.ndarray, np.int64]):
             task_seed = None
         self._has_task = True
         return self._core.reset(task_seed, bool(continue_))
+
+    def __getstate__(self) -> dict[str, Any]:
+        if self._has_task:
+            raise TypeError(
+                "CrankCoursePaperEnv can be pickled or copied only before its first reset: "
+                "its task and start-state generator live across episodes"
+            )
+        state = self.__dict__.copy()
+        del state["_core"], state["step_raw"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._core = _native.CrankPaperCore(self.experiment)
+        self.step_raw = self._core.step_raw
 
     def can_continue(self) -> bool:
         """Whether ``reset(options={"continue": True})`` would continue the last episode."""

@@ -272,7 +272,7 @@ def test_bad_advantage_trajectory_raises():
     rng = np.random.default_rng(2)
     tr = random_advantage_trajectory(rng, 2, 1, 5, "truncated")
     critic = Critic(3, gamma=0.9, lam=0.5, delta=0.1)
-    with pytest.raises(ValueError, match="advantage features"):
+    with pytest.raises(ValueError, match="advantage_features"):
         critic.add_advantage(tr["state_features"], tr["advantage_features"][:4], tr["rewards"])
     with pytest.raises(ValueError, match="rho"):
         critic.add_advantage(tr["state_features"], tr["advantage_features"], tr["rewards"], rho=np.ones(6))

@@ -181,16 +181,16 @@ def test_bad_input_raises():
         offnac.CrankCourseEnv(start="nowhere")
     with pytest.raises(ValueError, match="render_mode"):
         offnac.CrankCourseEnv(render_mode="human")
-    env = offnac.CrankCourseEnv(render_mode="rgb_array", width=4)
-    env.reset(seed=0)
     with pytest.raises(ValueError, match="width"):
-        env.render()
+        offnac.CrankCourseEnv(render_mode="rgb_array", width=4)
+    env = offnac.CrankCourseEnv(render_mode="rgb_array")
+    env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(2)
     with pytest.raises(ValueError, match="action"):
         env.step(-1)
     fresh = offnac.CrankCourseEnv()
-    with pytest.raises(RuntimeError, match="begin_episode|episode"):
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         fresh.step(0)
 
 
@@ -200,5 +200,5 @@ def test_step_after_termination_raises():
     terminated = False
     while not terminated:
         _, _, terminated, _, _ = env.step(0)
-    with pytest.raises(RuntimeError, match="over"):
+    with pytest.raises(RuntimeError, match=r"over .*call reset\(\)"):
         env.step(0)

@@ -11,7 +11,7 @@ use bench_tasks::{CrankConfig, CrankTask, EpisodeEnd, Observation, StartDistribu
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use hier_policy::cpg::{IMPULSE, NO_IMPULSE};
 
@@ -44,12 +44,16 @@ pub fn encode(o: &Observation) -> [f32; OBSERVATION_DIM] {
 }
 
 /// A task error as the Python exception a user expects: a call out of order is a
-/// `RuntimeError`, anything else (a bad action, a simulator blow-up) a `ValueError`.
+/// `RuntimeError` that names the Python method to call (the task's own message names its Rust
+/// method, `begin_episode`), anything else (a bad action, a simulator blow-up) a `ValueError`.
 pub fn task_error(e: TaskError) -> PyErr {
     match e {
-        TaskError::NoEpisode | TaskError::EpisodeOver { .. } => {
-            PyRuntimeError::new_err(e.to_string())
+        TaskError::NoEpisode => {
+            PyRuntimeError::new_err("no episode has begun: call reset() before step()")
         }
+        TaskError::EpisodeOver { episode_step } => PyRuntimeError::new_err(format!(
+            "the episode is over (it ended after {episode_step} steps): call reset() before step()"
+        )),
         other => PyValueError::new_err(other.to_string()),
     }
 }
@@ -185,10 +189,16 @@ fn picture<'py>(
 }
 
 /// The native core of one environment: the task, seeded anew at every reset.
+///
+/// It keeps the current episode's task seed and actions, so that a copy can be made by
+/// replaying them (`replay`): the simulator is deterministic, so the replayed episode is the
+/// same bit for bit. One byte per step is kept.
 #[pyclass(module = "offnac._native")]
 pub struct CrankCore {
     start: StartDistribution,
     episode: Option<Episode>,
+    /// The task seed of the current episode and the actions it was stepped with.
+    history: Option<(u64, Vec<u8>)>,
 }
 
 #[pymethods]
@@ -199,6 +209,7 @@ impl CrankCore {
         Ok(Self {
             start: start_distribution(start)?,
             episode: None,
+            history: None,
         })
     }
 
@@ -210,6 +221,7 @@ impl CrankCore {
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyDict>)> {
         let (episode, record) = Episode::begin(self.start, seed).map_err(task_error)?;
         self.episode = Some(episode);
+        self.history = Some((seed, Vec::new()));
         Ok((
             PyArray1::from_slice(py, &record.observation),
             info_dict(py, &record)?,
@@ -233,7 +245,12 @@ impl CrankCore {
             .episode
             .as_mut()
             .ok_or_else(|| task_error(TaskError::NoEpisode))?;
-        let r = episode.step(action_index(action)?).map_err(task_error)?;
+        let action = action_index(action)?;
+        let r = episode.step(action).map_err(task_error)?;
+        if let Some((_, actions)) = self.history.as_mut() {
+            // A step that succeeded took action 0 or 1.
+            actions.push(action as u8);
+        }
         Ok((
             PyArray1::from_slice(py, &r.observation),
             r.reward,
@@ -256,6 +273,39 @@ impl CrankCore {
     /// Steps taken in the current episode.
     fn steps(&self) -> u64 {
         self.episode.as_ref().map_or(0, |e| e.steps)
+    }
+
+    /// The current episode as (task seed, actions as bytes), or None before the first reset.
+    fn history<'py>(&self, py: Python<'py>) -> Option<(u64, Bound<'py, PyBytes>)> {
+        self.history
+            .as_ref()
+            .map(|(seed, actions)| (*seed, PyBytes::new(py, actions)))
+    }
+
+    /// Begins an episode with `seed` and steps it with `actions` (bytes of 0 or 1), as
+    /// `history` gave them: the episode is then the one recorded, bit for bit. The GIL is
+    /// released meanwhile.
+    fn replay(&mut self, py: Python<'_>, seed: u64, actions: &Bound<'_, PyBytes>) -> PyResult<()> {
+        let actions = actions.as_bytes().to_vec();
+        if let Some(i) = actions.iter().position(|&a| a > 1) {
+            return Err(PyValueError::new_err(format!(
+                "actions[{i}] = {}: a recorded action is 0 or 1",
+                actions[i]
+            )));
+        }
+        let start = self.start;
+        let episode = py
+            .detach(|| {
+                let (mut episode, _) = Episode::begin(start, seed)?;
+                for &a in &actions {
+                    episode.step(usize::from(a))?;
+                }
+                Ok(episode)
+            })
+            .map_err(task_error)?;
+        self.episode = Some(episode);
+        self.history = Some((seed, actions));
+        Ok(())
     }
 
     /// An RGB picture of the course and the robot, height x width x 3 bytes.

@@ -15,8 +15,16 @@
 //! thread, which is awake already, and share k >= 1 is owned and stepped by worker thread k for
 //! the life of the value. Whoever waits (a worker for the next step, the caller for the
 //! workers' ends) stays awake for a bounded time, spinning briefly and yielding the core to
-//! any other thread that is ready, so that on a loaded machine it takes nothing from a thread
-//! that needs the core; after the bound it sleeps, and is woken as usual.
+//! any other thread that is ready; after the bound it sleeps (parks), and is woken as usual.
+//!
+//! On a machine whose other jobs hold the cores, a worker may not run for milliseconds after
+//! it was woken, and a caller that waited for it stepped slower on two threads than on one
+//! (0.66x, measured). So a share is claimed, once per step, by whichever thread comes first:
+//! the caller, done with its own share, claims and steps every share whose worker has not yet
+//! begun it, and waits only for the workers that are already stepping theirs. A step is then
+//! never later than the calling thread stepping everything alone, plus the rest of a share a
+//! worker began. Which thread steps a share changes nothing in the outputs: every item is
+//! stepped with its own command by the same work, and the items never move between shares.
 
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
@@ -25,10 +33,12 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::{self, JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
-/// How long a worker stays awake for the next step: an order of magnitude more than the
-/// Python side of a vector step (about 20-30 us), so that stepping in a loop does not sleep,
-/// and short enough that a worker of an idle vector environment soon takes no CPU at all.
-const WORKER_AWAKE_WAIT: Duration = Duration::from_micros(500);
+/// How long a worker stays awake for the next step: several times the Python side of a vector
+/// step (about 20-30 us), so that stepping in a loop does not sleep, and short enough that a
+/// worker of an idle vector environment soon takes no CPU at all. A worker that slept is woken
+/// at the next step's start and usually begins its share long before the caller has stepped
+/// its own; when it does not, the caller steps that share itself (see the module docs).
+const WORKER_AWAKE_WAIT: Duration = Duration::from_micros(200);
 
 /// The shortest time the caller stays awake for the workers' ends (for very small shares;
 /// otherwise as long as its own share took, since the shares are equal).
@@ -101,6 +111,24 @@ where
         let begin = Instant::now();
         let own = step_share(&mut self.own, own_commands, &*self.work);
         let epoch = self.epoch;
+        // The shares whose workers have not begun them yet are stepped here, at once: a worker
+        // that has not started by now is not getting a core.
+        for worker in &self.workers {
+            if worker.mailbox.claim(epoch) {
+                let mut share = worker.mailbox.lock();
+                let Share {
+                    items,
+                    commands,
+                    result,
+                    ..
+                } = &mut *share;
+                *result = catch_unwind(AssertUnwindSafe(|| {
+                    step_share(items, commands, &*self.work)
+                }));
+                drop(share);
+                worker.mailbox.finished.store(epoch, Ordering::Release);
+            }
+        }
         let finished = || {
             self.workers
                 .iter()
@@ -193,6 +221,7 @@ where
                 caller: None,
             }),
             posted: AtomicU64::new(0),
+            claimed: AtomicU64::new(0),
             finished: AtomicU64::new(0),
             stop: AtomicBool::new(false),
         });
@@ -215,7 +244,10 @@ struct Mailbox<T, C, E> {
     share: Mutex<Share<T, C, E>>,
     /// The last step posted by the caller (its commands are in `share`).
     posted: AtomicU64,
-    /// The last step the worker has finished (its result is in `share`).
+    /// The last step whose share a thread has claimed: the worker, or the caller when the
+    /// worker had not begun it by the time the caller's own share was done.
+    claimed: AtomicU64,
+    /// The last step whose share is finished (its result is in `share`).
     finished: AtomicU64,
     stop: AtomicBool,
 }
@@ -235,7 +267,17 @@ impl<T, C, E> Mailbox<T, C, E> {
         self.share.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
-    /// The worker's loop: wait for a step, carry it out, tell the caller; until `stop`.
+    /// Claims the share of step `epoch` for the calling thread; false when another thread has
+    /// claimed it. Steps are posted one after the other, each after the last one finished, so
+    /// the share of step `epoch` is unclaimed exactly while `claimed` is `epoch - 1`.
+    fn claim(&self, epoch: u64) -> bool {
+        self.claimed
+            .compare_exchange(epoch - 1, epoch, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
+    }
+
+    /// The worker's loop: wait for a step, carry it out unless the caller has claimed it, tell
+    /// the caller; until `stop`.
     fn serve<W>(&self, work: &W)
     where
         W: Fn(&mut T, &C) -> Result<(), E>,
@@ -252,6 +294,10 @@ impl<T, C, E> Mailbox<T, C, E> {
                 return;
             }
             seen = self.posted.load(Ordering::Acquire);
+            if !self.claim(seen) {
+                // The caller stepped this share itself; wait for the next step.
+                continue;
+            }
             let mut share = self.lock();
             let Share {
                 items,
