@@ -269,7 +269,7 @@ def test_async_vector_env_over_pickled_envs():
 
 def test_source_tree_import_explains_the_shadowing():
     source = Path(__file__).resolve().parents[1]
-    if not (source / "offnac" / "__init__.py").exists() or any((source / "offnac").glob("_native*")):
+    if not (source / "offnac" / "__init__.py").exists() or any((source / "offnac").glob("_native*.so")):
         pytest.skip("no source tree without a compiled module beside the tests")
     done = subprocess.run(
         [sys.executable, "-c", "import offnac"], cwd=source, capture_output=True, text=True
