@@ -1,9 +1,11 @@
 //! The critics of `lstdq` on numpy arrays, behind `offnac.critics`.
 //!
-//! The Python side hands over C-contiguous float64 arrays (it converts any other layout and
-//! checks the number of dimensions); everything else, lengths, finiteness, rho and g >= 0,
-//! trace overflow, conditioning, is checked here by `lstdq`, whose typed errors become
-//! `ValueError`s with the same message. The GIL is released while the statistics are built,
+//! The Python side hands over C-contiguous float64 arrays (it converts any other layout) and
+//! checks their shapes first, in the user's terms: the rewards define T, and each other array
+//! is named with its rows x columns when it does not fit them (`lstdq` sees flattened slices,
+//! so its length errors count elements). Everything else, finiteness, rho and g >= 0, trace
+//! overflow, conditioning, and the lengths again as the last guard, is checked here by
+//! `lstdq`, whose typed errors become `ValueError`s with the same message. The GIL is released while the statistics are built,
 //! solved or updated.
 
 use lstdq::{
