@@ -1,4 +1,4 @@
-//! The library edges (issue 14): task settings the simulator cannot honour in f32, and policy
+//! The library edges: task settings the simulator cannot honour in f32, and policy
 //! parameters that do not fit the policy, are typed errors of the crank task and of
 //! `learning::evaluate`; nothing runs silently with a robot that cannot move or a theta read
 //! in part. `docs/reliability.md` lists what was tried.

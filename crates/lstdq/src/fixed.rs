@@ -1,4 +1,4 @@
-//! The fused pass at small dimensions fixed at compile time (issue 12: the critic at small q).
+//! The fused pass at small dimensions fixed at compile time: the critic at small q.
 //!
 //! At q = 8 the products of a block cost about as much as the per-sample loops that write its
 //! columns: with the lengths known only at run time each of those loops over four entries is a
