@@ -6,6 +6,7 @@ use std::ops::Range;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
+use crate::policy::check_feature_count;
 use crate::{NacError, Policy};
 
 /// pi_theta(a | x) = prod_i N(a_i; w_i' x, sigma_i^2) with sigma_i = exp(s_i): a Gaussian
@@ -129,14 +130,7 @@ impl Policy for LinearGaussian {
     }
 
     fn check_observation(&self, observation: &Vec<f64>) -> Result<(), String> {
-        if observation.len() != self.features {
-            return Err(format!(
-                "the observation has {} numbers, but the Gaussian policy reads {} features",
-                observation.len(),
-                self.features
-            ));
-        }
-        Ok(())
+        check_feature_count(observation, self.features, "Gaussian")
     }
 
     fn encode(&self, observation: &Vec<f64>, encoding: &mut [f64]) {
@@ -167,32 +161,24 @@ impl Policy for LinearGaussian {
         out: &mut [f64],
     ) -> f64 {
         let offset = self.log_std_offset();
-        // z_i and 1 / sigma_i once per action dimension that the block touches.
-        let z_of = |i: usize| {
-            let inv_sigma = (-theta[offset + i]).exp();
-            (
-                (action[i] - self.mean(theta, encoding, i)) * inv_sigma,
-                inv_sigma,
-            )
-        };
-        let mut row = usize::MAX;
-        let (mut z, mut inv_sigma) = (0.0, 0.0);
-        for (slot, j) in out.iter_mut().zip(block) {
-            let (i, k) = if j < offset {
-                (j / self.features, Some(j % self.features))
-            } else {
-                (j - offset, None)
-            };
-            if i != row {
-                row = i;
-                (z, inv_sigma) = z_of(i);
+        let (f, block_start) = (self.features, block.start);
+        // One pass over the action dimensions: z_i and 1 / sigma_i once each, the log-density
+        // in log_probability's order, and the block's entries of row i and of s_i.
+        let mut log_p = 0.0;
+        for (i, &a) in action.iter().enumerate().take(self.actions) {
+            let s = theta[offset + i];
+            let inv_sigma = (-s).exp();
+            let z = (a - self.mean(theta, encoding, i)) * inv_sigma;
+            log_p += -0.5 * z * z - s - HALF_LOG_TWO_PI;
+            let row = (i * f).max(block.start)..((i + 1) * f).min(block.end);
+            for j in row {
+                out[j - block_start] = z * inv_sigma * encoding[j - i * f];
             }
-            *slot = match k {
-                Some(k) => z * inv_sigma * encoding[k],
-                None => z * z - 1.0,
-            };
+            if block.contains(&(offset + i)) {
+                out[offset + i - block_start] = z * z - 1.0;
+            }
         }
-        self.log_probability(theta, encoding, action)
+        log_p
     }
 
     fn sample<R: Rng + ?Sized>(&self, theta: &[f64], encoding: &[f64], rng: &mut R) -> Vec<f64> {
