@@ -10,6 +10,7 @@ use crate::behaviour::draw_behaviour;
 use crate::collect::collect;
 use crate::estimate::Workspace;
 use crate::learner::{LearnerState, learner_state_accessors};
+use crate::policy::check_block;
 use crate::{
     AllParameters, BlockSchedule, Environment, EpisodeRecord, Iteration, Learner,
     LearningConstants, NacError, NaturalGradient, Policy, SigmaSchedule, StartWeightRule,
@@ -295,16 +296,4 @@ pub(crate) fn check_theta<P: Policy>(policy: &P, theta: &[f64]) -> Result<(), Na
         });
     }
     Ok(())
-}
-
-fn check_block(block: &Range<usize>, parameter_dim: usize) -> Result<(), NacError> {
-    if block.start < block.end && block.end <= parameter_dim {
-        Ok(())
-    } else {
-        Err(NacError::InvalidBlock {
-            start: block.start,
-            end: block.end,
-            parameter_dim,
-        })
-    }
 }

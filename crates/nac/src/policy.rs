@@ -114,21 +114,12 @@ pub trait Policy {
         features: &mut [f64],
     ) -> Result<f64, NacError> {
         check_call(self, theta, encoding, action)?;
-        let n = self.parameter_dim();
-        if block.start >= block.end || block.end > n {
-            return Err(NacError::InvalidBlock {
-                start: block.start,
-                end: block.end,
-                parameter_dim: n,
-            });
-        }
-        if features.len() != block.len() {
-            return Err(NacError::PolicyCall {
-                what: "the length of the feature buffer",
-                expected: block.len(),
-                found: features.len(),
-            });
-        }
+        check_block(&block, self.parameter_dim())?;
+        expect_length(
+            "the length of the feature buffer",
+            Some(block.len()),
+            features.len(),
+        )?;
         let log_probability = self.compatible_features(theta, encoding, action, block, features);
         if features.iter().any(|f| !f.is_finite()) {
             return Err(NacError::PolicyValue {
@@ -179,40 +170,31 @@ pub trait Policy {
         log_probabilities: &mut [f64],
     ) -> Result<(), NacError> {
         let (e, t_len) = (self.encoding_dim(), actions.len());
-        let n = self.parameter_dim();
-        if block.start >= block.end || block.end > n {
-            return Err(NacError::InvalidBlock {
-                start: block.start,
-                end: block.end,
-                parameter_dim: n,
-            });
-        }
-        let length = |what, expected: Option<usize>, found: usize| match expected {
-            Some(expected) if expected == found => Ok(()),
-            expected => Err(NacError::PolicyCall {
-                what,
-                expected: expected.unwrap_or(usize::MAX),
-                found,
-            }),
-        };
-        length(
+        check_block(&block, self.parameter_dim())?;
+        expect_length(
             "the length of the encodings (T rows)",
             t_len.checked_mul(e),
             encodings.len(),
         )?;
-        length(
+        expect_length(
             "the length of the feature buffer (T x block)",
             t_len.checked_mul(block.len()),
             features.len(),
         )?;
-        length(
+        expect_length(
             "the length of the log-probability buffer",
             Some(t_len),
             log_probabilities.len(),
         )?;
         check_inputs(self, theta, None)?;
+        if encodings.iter().any(|v| !v.is_finite()) {
+            return Err(NacError::NonFiniteFeature {
+                episode: 0,
+                step: 0,
+                what: "encoding handed to the policy",
+            });
+        }
         for (t, action) in actions.iter().enumerate() {
-            check_inputs(self, theta, Some(&encodings[t * e..(t + 1) * e]))?;
             action
                 .check(self.action_count())
                 .map_err(|reason| NacError::PolicyAction {
@@ -342,24 +324,63 @@ fn check_call<P: Policy + ?Sized>(
         .map_err(|reason| NacError::PolicyAction { reason })
 }
 
+/// [`NacError::PolicyCall`] unless `found` is `expected` (`None`: a length that overflows,
+/// which no slice has).
+fn expect_length(
+    what: &'static str,
+    expected: Option<usize>,
+    found: usize,
+) -> Result<(), NacError> {
+    match expected {
+        Some(expected) if expected == found => Ok(()),
+        expected => Err(NacError::PolicyCall {
+            what,
+            expected: expected.unwrap_or(usize::MAX),
+            found,
+        }),
+    }
+}
+
+/// [`NacError::InvalidBlock`] unless `block` is a non-empty range inside the parameters.
+pub(crate) fn check_block(block: &Range<usize>, parameter_dim: usize) -> Result<(), NacError> {
+    if block.start < block.end && block.end <= parameter_dim {
+        Ok(())
+    } else {
+        Err(NacError::InvalidBlock {
+            start: block.start,
+            end: block.end,
+            parameter_dim,
+        })
+    }
+}
+
+/// The check of a linear policy's observation: exactly `features` numbers.
+pub(crate) fn check_feature_count(
+    observation: &[f64],
+    features: usize,
+    policy: &str,
+) -> Result<(), String> {
+    if observation.len() == features {
+        Ok(())
+    } else {
+        Err(format!(
+            "the observation has {} numbers, but the {policy} policy reads {features} features",
+            observation.len()
+        ))
+    }
+}
+
 /// theta and, when given, one encoding.
 fn check_inputs<P: Policy + ?Sized>(
     policy: &P,
     theta: &[f64],
     encoding: Option<&[f64]>,
 ) -> Result<(), NacError> {
-    let expect = |what, expected: usize, found: usize| {
-        if expected == found {
-            Ok(())
-        } else {
-            Err(NacError::PolicyCall {
-                what,
-                expected,
-                found,
-            })
-        }
-    };
-    expect("the length of theta", policy.parameter_dim(), theta.len())?;
+    expect_length(
+        "the length of theta",
+        Some(policy.parameter_dim()),
+        theta.len(),
+    )?;
     if let Some(index) = theta.iter().position(|t| !t.is_finite()) {
         return Err(NacError::NonFiniteTheta {
             index,
@@ -369,9 +390,9 @@ fn check_inputs<P: Policy + ?Sized>(
     let Some(encoding) = encoding else {
         return Ok(());
     };
-    expect(
+    expect_length(
         "the length of the encoding",
-        policy.encoding_dim(),
+        Some(policy.encoding_dim()),
         encoding.len(),
     )?;
     if encoding.iter().any(|v| !v.is_finite()) {

@@ -4,6 +4,7 @@ use std::ops::Range;
 
 use rand::Rng;
 
+use crate::policy::check_feature_count;
 use crate::{NacError, Policy, sample_discrete};
 
 /// pi_theta(a | x) = exp(theta_a' x) / sum_b exp(theta_b' x) over `actions` actions and
@@ -91,14 +92,7 @@ impl Policy for LinearSoftmax {
     }
 
     fn check_observation(&self, observation: &Vec<f64>) -> Result<(), String> {
-        if observation.len() != self.features {
-            return Err(format!(
-                "the observation has {} numbers, but the softmax policy reads {} features",
-                observation.len(),
-                self.features
-            ));
-        }
-        Ok(())
+        check_feature_count(observation, self.features, "softmax")
     }
 
     fn encode(&self, observation: &Vec<f64>, encoding: &mut [f64]) {
