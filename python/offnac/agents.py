@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 from typing import Any, Callable
 
@@ -59,14 +58,6 @@ def _features_spec(features: str | dict[str, Any]) -> dict[str, Any]:
     return dict(features)
 
 
-def _check_constants(constants: dict[str, Any]) -> None:
-    for name, value in constants.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating, str)):
-            raise ValueError(f"{name} must be a number (or, for step and delta_scale, a name), got {value!r}")
-        if isinstance(value, (float, np.floating)) and math.isnan(value):
-            raise ValueError(f"{name} is NaN")
-
-
 class _Agent:
     """What OffNAC and OnNAC share; see :class:`OffNAC`."""
 
@@ -91,8 +82,9 @@ class _Agent:
         self.env = env
         self.features = _features_spec(features)
         self.normalise = bool(normalise)
+        # Every constant is checked by the Rust learner that uses it.
         self.constants = dict(constants)
-        _check_constants(self.constants)
+        self._paper = False
         #: One dict per learning episode (return, steps, eta_norm, ess, sigma, step_length, ...).
         self.log: list[dict[str, Any]] = []
         if _native_agent is not None:
@@ -216,13 +208,14 @@ class _Agent:
         agent = cls(None, seed=int(seed), _native_agent=native, _spaces=(env.observation_space, env.action_space))
         agent.env = env
         agent.method = method
+        agent._paper = True
         return agent
 
     def _stepped(self) -> Any:
         """The environment the learner steps: the paper's crank course without Gymnasium's
         checking wrappers (its own class checks every call; it has no time limit to keep),
         through its lean ``step_raw``; any other environment as it was given."""
-        if getattr(self, "method", None) is not None:
+        if self._paper:
             return self.env.unwrapped
         return self.env
 

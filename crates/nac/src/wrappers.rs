@@ -203,22 +203,19 @@ impl<E: Environment<Observation = Vec<f64>>> Environment for NormalisedObservati
     }
 }
 
-/// A task with continuous actions bounded by a box: each action the learner hands it is
-/// clipped to [low, high] coordinate by coordinate before the wrapped task sees it. The
-/// learner keeps the unclipped action and its density (see
-/// [`LinearGaussian`](crate::LinearGaussian)).
-pub struct ClippedActions<E> {
-    inner: E,
+/// A box [low_1, high_1] x ... x [low_d, high_d] of continuous actions, and the clipping
+/// of an action to it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActionBounds {
     low: Vec<f64>,
     high: Vec<f64>,
-    clipped: Vec<f64>,
 }
 
-impl<E> ClippedActions<E> {
-    /// `inner` with its actions clipped to [`low`, `high`]: the same length, no NaN, and
+impl ActionBounds {
+    /// The box with corners `low` and `high`: the same length d >= 1, no NaN, and
     /// low_k <= high_k (infinite bounds leave a coordinate unbounded);
     /// [`NacError::InvalidFeatures`] otherwise.
-    pub fn new(inner: E, low: Vec<f64>, high: Vec<f64>) -> Result<Self, NacError> {
+    pub fn new(low: Vec<f64>, high: Vec<f64>) -> Result<Self, NacError> {
         if low.len() != high.len() || low.is_empty() {
             return Err(NacError::InvalidFeatures {
                 what: "action bounds",
@@ -236,12 +233,51 @@ impl<E> ClippedActions<E> {
                 ),
             });
         }
-        let clipped = vec![0.0; low.len()];
+        Ok(Self { low, high })
+    }
+
+    /// d.
+    pub fn dim(&self) -> usize {
+        self.low.len()
+    }
+
+    /// The low corner.
+    pub fn low(&self) -> &[f64] {
+        &self.low
+    }
+
+    /// The high corner.
+    pub fn high(&self) -> &[f64] {
+        &self.high
+    }
+
+    /// Clips `action` to the box, coordinate by coordinate.
+    pub fn clip(&self, action: &mut [f64]) {
+        for (a, (l, h)) in action.iter_mut().zip(self.low.iter().zip(&self.high)) {
+            *a = a.clamp(*l, *h);
+        }
+    }
+}
+
+/// A task with continuous actions bounded by a box: each action the learner hands it is
+/// clipped to [low, high] coordinate by coordinate before the wrapped task sees it. The
+/// learner keeps the unclipped action and its density (see
+/// [`LinearGaussian`](crate::LinearGaussian)).
+pub struct ClippedActions<E> {
+    inner: E,
+    bounds: ActionBounds,
+    clipped: Vec<f64>,
+}
+
+impl<E> ClippedActions<E> {
+    /// `inner` with its actions clipped to [`low`, `high`], a box as [`ActionBounds::new`]
+    /// accepts it.
+    pub fn new(inner: E, low: Vec<f64>, high: Vec<f64>) -> Result<Self, NacError> {
+        let bounds = ActionBounds::new(low, high)?;
         Ok(Self {
             inner,
-            low,
-            high,
-            clipped,
+            clipped: Vec::with_capacity(bounds.dim()),
+            bounds,
         })
     }
 
@@ -269,17 +305,15 @@ impl<E: Environment<Action = Vec<f64>>> Environment for ClippedActions<E> {
         action: &Vec<f64>,
         rng: &mut R,
     ) -> Result<Step<E::Observation>, E::Error> {
-        self.clipped.clear();
-        self.clipped.extend(
-            action
-                .iter()
-                .zip(self.low.iter().zip(&self.high))
-                .map(|(a, (l, h))| a.clamp(*l, *h)),
-        );
-        let clipped = std::mem::take(&mut self.clipped);
-        let step = self.inner.step(&clipped, rng);
-        self.clipped = clipped;
-        step
+        let Self {
+            inner,
+            bounds,
+            clipped,
+        } = self;
+        clipped.clear();
+        clipped.extend_from_slice(action);
+        bounds.clip(clipped);
+        inner.step(clipped, rng)
     }
 }
 

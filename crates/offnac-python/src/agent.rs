@@ -10,19 +10,19 @@
 use std::sync::Mutex;
 
 use bench_tasks::experiments::{
-    LearnerSettings, Method, MethodSettings, PolicyForm, Profile, run_start,
+    LearnerSettings, Method, MethodSettings, PolicyForm, Profile, RunStart, run_start,
 };
 use hier_policy::{CpgObservation, FlatCpgPolicy};
 use nac::{
-    Bounds, DeltaScale, EpisodeRecord, Exploration, FeatureMap, Featurised, FourierBasis,
-    Iteration, Learner, LearningConstants, LinearBasis, LinearGaussian, LinearSoftmax, NacError,
-    OffNac, OffNacConfig, OnNac, OnNacConfig, Policy, RadialBasis, RunningNormaliser, Step,
-    StepInfo, StepSize, TileCoding,
+    ActionBounds, Bounds, DeltaScale, EpisodeRecord, Exploration, FeatureMap, Featurised,
+    FourierBasis, Iteration, Learner, LearningConstants, LinearBasis, LinearGaussian,
+    LinearSoftmax, NacError, OffNac, OffNacConfig, OnNac, OnNacConfig, Policy, RadialBasis,
+    RunningNormaliser, Step, StepInfo, StepSize, TileCoding,
 };
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyString, PyTuple};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -65,7 +65,7 @@ struct State {
     rng: ChaCha8Rng,
     normaliser: Option<RunningNormaliser>,
     /// The bounds that clip a continuous action before the environment sees it.
-    action_bounds: Option<(Vec<f64>, Vec<f64>)>,
+    action_bounds: Option<ActionBounds>,
     /// The seed of the first `reset`, used once.
     reset_seed: Option<u64>,
     /// The last observation (normalised) if the next learner episode may continue from it.
@@ -147,7 +147,11 @@ fn learning_constants(constants: &Bound<'_, PyDict>) -> PyResult<LearningConstan
     };
     let delta_scale = match constants.get_item("delta_scale")? {
         None => DeltaScale::PerSample,
-        Some(v) => match v.extract::<String>()?.as_str() {
+        Some(v) => match v
+            .extract::<String>()
+            .map_err(|_| PyValueError::new_err(format!("delta_scale must be a name, got {v}")))?
+            .as_str()
+        {
             "per_sample" => DeltaScale::PerSample,
             "absolute" => DeltaScale::Absolute,
             other => {
@@ -256,9 +260,27 @@ fn on_config(
     .map_err(value_error)
 }
 
+/// The learner of `method` ("off" or "on") for `policy` from `theta0`, as the variant that
+/// `off` or `on` makes of it.
+fn learner<P: Policy>(
+    method: &str,
+    policy: P,
+    theta0: Vec<f64>,
+    constants: &Bound<'_, PyDict>,
+    shared: LearningConstants,
+    off: fn(OffNac<P>) -> Inner,
+    on: fn(OnNac<P>) -> Inner,
+) -> PyResult<Inner> {
+    Ok(if method == "off" {
+        off(OffNac::new(policy, theta0, off_config(constants, shared)?).map_err(value_error)?)
+    } else {
+        on(OnNac::new(policy, theta0, on_config(constants, shared)?).map_err(value_error)?)
+    })
+}
+
 /// Refuses keyword arguments the agent does not know, naming them.
 fn check_names(constants: &Bound<'_, PyDict>, method: &str) -> PyResult<()> {
-    const SHARED: [&str; 10] = [
+    const SHARED: [&str; 9] = [
         "alpha",
         "damping",
         "step",
@@ -268,19 +290,30 @@ fn check_names(constants: &Bound<'_, PyDict>, method: &str) -> PyResult<()> {
         "lambda_",
         "delta",
         "max_steps",
-        "sigma",
     ];
-    for key in constants.keys() {
+    let own: &[&str] = if method == "off" {
+        &["capacity", "initial_trajectories", "iterations", "sigma"]
+    } else {
+        &["beta"]
+    };
+    for (key, value) in constants.iter() {
         let key: String = key.extract()?;
-        let known = SHARED.contains(&key.as_str())
-            || (method == "off"
-                && ["capacity", "initial_trajectories", "iterations"].contains(&key.as_str()))
-            || (method == "on" && key == "beta");
-        if !known || (method == "on" && key == "sigma") {
+        if !(SHARED.contains(&key.as_str()) || own.contains(&key.as_str())) {
             return Err(PyValueError::new_err(format!(
                 "unknown constant {key:?} for {}",
                 if method == "off" { "OffNAC" } else { "OnNAC" }
             )));
+        }
+        // A number (not a bool, which Python would take for 0 or 1) or, for the rules, a name.
+        let number = !value.is_instance_of::<PyBool>()
+            && (value.extract::<f64>().is_ok() || value.is_instance_of::<PyString>());
+        if !number {
+            return Err(PyValueError::new_err(format!(
+                "{key} must be a number (or, for step and delta_scale, a name), got {value}"
+            )));
+        }
+        if value.extract::<f64>().is_ok_and(f64::is_nan) {
+            return Err(PyValueError::new_err(format!("{key} is NaN")));
         }
     }
     Ok(())
@@ -361,61 +394,43 @@ impl NativeAgent {
                     Featurised::new(map, LinearSoftmax::new(actions, n).map_err(value_error)?)
                         .map_err(value_error)?;
                 let theta0 = vec![0.0; policy.parameter_dim()];
-                let inner = if method == "off" {
-                    Inner::OffDiscrete(
-                        OffNac::new(policy, theta0, off_config(constants, shared)?)
-                            .map_err(value_error)?,
-                    )
-                } else {
-                    Inner::OnDiscrete(
-                        OnNac::new(policy, theta0, on_config(constants, shared)?)
-                            .map_err(value_error)?,
-                    )
-                };
+                let inner = learner(
+                    method,
+                    policy,
+                    theta0,
+                    constants,
+                    shared,
+                    Inner::OffDiscrete,
+                    Inner::OnDiscrete,
+                )?;
                 (inner, None)
             }
             None => {
-                let (low, high) = (
+                let bounds = ActionBounds::new(
                     action_low.unwrap_or_default(),
                     action_high.unwrap_or_default(),
-                );
-                if low.is_empty() || low.len() != high.len() {
-                    return Err(PyValueError::new_err(format!(
-                        "action_space: a Box of {} low and {} high bounds",
-                        low.len(),
-                        high.len()
-                    )));
-                }
-                if let Some(k) = (0..low.len())
-                    .find(|&k| low[k].is_nan() || high[k].is_nan() || low[k] > high[k])
-                {
-                    return Err(PyValueError::new_err(format!(
-                        "action_space: coordinate {k} has bounds [{}, {}]",
-                        low[k], high[k]
-                    )));
-                }
-                let gaussian = LinearGaussian::new(low.len(), n).map_err(value_error)?;
+                )
+                .map_err(|e| PyValueError::new_err(format!("action_space: {e}")))?;
+                let gaussian = LinearGaussian::new(bounds.dim(), n).map_err(value_error)?;
                 // The initial spread: half the action range where it is finite, else 1.
                 let mut theta0 = gaussian.initial_theta(1.0).map_err(value_error)?;
-                for (k, (l, h)) in low.iter().zip(&high).enumerate() {
+                for (k, (l, h)) in bounds.low().iter().zip(bounds.high()).enumerate() {
                     let range = h - l;
                     if range.is_finite() && range > 0.0 {
                         theta0[gaussian.log_std_offset() + k] = (0.5 * range).ln();
                     }
                 }
                 let policy = Featurised::new(map, gaussian).map_err(value_error)?;
-                let inner = if method == "off" {
-                    Inner::OffContinuous(
-                        OffNac::new(policy, theta0, off_config(constants, shared)?)
-                            .map_err(value_error)?,
-                    )
-                } else {
-                    Inner::OnContinuous(
-                        OnNac::new(policy, theta0, on_config(constants, shared)?)
-                            .map_err(value_error)?,
-                    )
-                };
-                (inner, Some((low, high)))
+                let inner = learner(
+                    method,
+                    policy,
+                    theta0,
+                    constants,
+                    shared,
+                    Inner::OffContinuous,
+                    Inner::OnContinuous,
+                )?;
+                (inner, Some(bounds))
             }
         };
         Ok(Self {
@@ -445,31 +460,7 @@ impl NativeAgent {
     #[staticmethod]
     #[pyo3(signature = (method, seed, profile = "tuned"))]
     fn paper(method: &str, seed: u64, profile: &str) -> PyResult<Self> {
-        let method_value = Method::from_name(method).ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "unknown method {method:?} (for example \"off-nac\")"
-            ))
-        })?;
-        let profile = Profile::from_name(profile)
-            .ok_or_else(|| PyValueError::new_err(format!("unknown profile {profile:?}")))?;
-        let settings = MethodSettings::with_profile(method_value, profile);
-        if settings.policy != PolicyForm::Flat4 {
-            return Err(PyValueError::new_err(format!(
-                "{method} does not use the four-parameter flat policy; the Python agent drives only that one"
-            )));
-        }
-        let start = run_start(&settings, seed);
-        let policy = FlatCpgPolicy::four();
-        let inner = match &settings.learner {
-            LearnerSettings::OffNac(c) => Inner::OffPaper(
-                OffNac::new(policy, start.theta0, c.validate().map_err(value_error)?)
-                    .map_err(value_error)?,
-            ),
-            LearnerSettings::OnNac(c) => Inner::OnPaper(
-                OnNac::new(policy, start.theta0, c.validate().map_err(value_error)?)
-                    .map_err(value_error)?,
-            ),
-        };
+        let (_, start, inner) = paper_start(method, seed, profile)?;
         Ok(Self {
             state: Mutex::new(State {
                 inner,
@@ -642,7 +633,7 @@ impl NativeAgent {
 fn discrete_action<'py, L: Learner>(
     py: Python<'py>,
     learner: &L,
-    x: &[f64],
+    x: &Vec<f64>,
     deterministic: bool,
     rng: &mut ChaCha8Rng,
 ) -> PyResult<Bound<'py, PyAny>>
@@ -651,7 +642,7 @@ where
 {
     let policy = learner.policy();
     let mut encoding = vec![0.0; policy.encoding_dim()];
-    policy.encode(&x.to_vec(), &mut encoding);
+    policy.encode(x, &mut encoding);
     let theta = learner.theta();
     let action = if deterministic {
         (0..policy.action_count())
@@ -667,30 +658,24 @@ where
 fn continuous_action<'py, L: Learner<Policy = Continuous>>(
     py: Python<'py>,
     learner: &L,
-    x: &[f64],
+    x: &Vec<f64>,
     deterministic: bool,
-    bounds: Option<&(Vec<f64>, Vec<f64>)>,
+    bounds: Option<&ActionBounds>,
     rng: &mut ChaCha8Rng,
 ) -> PyResult<Bound<'py, PyAny>> {
     let policy = learner.policy();
     let mut encoding = vec![0.0; policy.encoding_dim()];
-    policy.encode(&x.to_vec(), &mut encoding);
+    policy.encode(x, &mut encoding);
     let theta = learner.theta();
     let mut action = if deterministic {
         policy.inner().mean_action(theta, &encoding)
     } else {
         policy.sample(theta, &encoding, rng)
     };
-    clip(&mut action, bounds);
-    Ok(PyArray1::from_vec(py, action).into_any())
-}
-
-fn clip(action: &mut [f64], bounds: Option<&(Vec<f64>, Vec<f64>)>) {
-    if let Some((low, high)) = bounds {
-        for (a, (l, h)) in action.iter_mut().zip(low.iter().zip(high)) {
-            *a = a.clamp(*l, *h);
-        }
+    if let Some(bounds) = bounds {
+        bounds.clip(&mut action);
     }
+    Ok(PyArray1::from_vec(py, action).into_any())
 }
 
 /// An observation as a vector of `dim` finite numbers; a `ValueError` names `what`
@@ -732,7 +717,7 @@ struct GymTask<'a> {
     budget: u64,
     dim: usize,
     normaliser: Option<&'a mut RunningNormaliser>,
-    action_bounds: Option<&'a (Vec<f64>, Vec<f64>)>,
+    action_bounds: Option<&'a ActionBounds>,
     reset_seed: &'a mut Option<u64>,
     resume: &'a mut Option<Vec<f64>>,
     env_return: &'a mut f64,
@@ -747,7 +732,6 @@ struct Parsed {
     reward: f64,
     terminated: bool,
     truncated: bool,
-    info: StepInfo,
 }
 
 impl GymTask<'_> {
@@ -779,13 +763,15 @@ impl GymTask<'_> {
     }
 
     /// `env.step(action)`, parsed.
-    fn call_step(&mut self, action: Action<'_>, paper: bool) -> PyResult<Parsed> {
+    fn call_step(&mut self, action: Action<'_>) -> PyResult<Parsed> {
         let parsed = Python::attach(|py| -> PyResult<Parsed> {
             let action: Bound<'_, PyAny> = match action {
                 Action::Discrete(a) => a.into_pyobject(py)?.into_any(),
                 Action::Continuous(a) => {
                     let mut a = a.to_vec();
-                    clip(&mut a, self.action_bounds);
+                    if let Some(bounds) = self.action_bounds {
+                        bounds.clip(&mut a);
+                    }
                     PyArray1::from_vec(py, a).into_any()
                 }
             };
@@ -807,31 +793,8 @@ impl GymTask<'_> {
                 .map_err(|_| PyValueError::new_err("env.step(): the reward must be a number"))?;
             let terminated: bool = out.get_item(2)?.extract()?;
             let truncated: bool = out.get_item(3)?.extract()?;
-            let info_obj = out.get_item(4)?;
-            let (observation, info) = if paper {
-                let get = |key: &str| -> PyResult<bool> {
-                    Ok(info_obj
-                        .get_item(key)
-                        .and_then(|v| v.extract())
-                        .unwrap_or(false))
-                };
-                (
-                    raw_observation(&info_obj)?,
-                    StepInfo {
-                        collision: get("contact")?,
-                        success: get("passed")?,
-                    },
-                )
-            } else {
-                (
-                    observation_vector(
-                        &out.get_item(0)?,
-                        self.dim,
-                        "the observation of env.step()",
-                    )?,
-                    StepInfo::default(),
-                )
-            };
+            let observation =
+                observation_vector(&out.get_item(0)?, self.dim, "the observation of env.step()")?;
             if !reward.is_finite() {
                 return Err(PyValueError::new_err(format!(
                     "env.step() returned the reward {reward}, which is not finite"
@@ -842,7 +805,6 @@ impl GymTask<'_> {
                 reward,
                 terminated,
                 truncated,
-                info,
             })
         })?;
         *self.state_steps += 1;
@@ -863,36 +825,40 @@ impl GymTask<'_> {
             n.update_and_normalise(&mut p.observation);
         }
         let out_of_budget = *self.state_steps >= self.budget;
-        let env_over = p.terminated || p.truncated;
-        *self.resume = if env_over {
-            None
+        if p.terminated || p.truncated {
+            *self.resume = None;
         } else {
-            Some(p.observation.clone())
-        };
+            // Reuse the kept buffer: this runs at every step, and is read once per episode.
+            let kept = self.resume.get_or_insert_with(Vec::new);
+            kept.clear();
+            kept.extend_from_slice(&p.observation);
+        }
         Step {
             observation: p.observation,
             reward: p.reward,
             terminal: p.terminated,
             truncated: p.truncated || out_of_budget,
-            info: p.info,
+            info: StepInfo::default(),
         }
     }
 
-    /// `env.step_raw(action)` of the paper's crank course, parsed.
-    fn call_step_raw(&mut self, action: usize) -> PyResult<Parsed> {
+    /// `env.step_raw(action)` of the paper's crank course as the learner's step. The task's
+    /// own length is the learner's T: the learner stops there by its step count, as in a
+    /// reproduction, so the length is not reported as a truncation.
+    fn call_step_raw(&mut self, action: usize) -> PyResult<Step<CpgObservation>> {
         let out = Python::attach(|py| -> PyResult<_> {
             self.env
                 .bind(py)
                 .call_method1("step_raw", (action,))?
                 .extract::<(f64, f64, f64, f64, bool, bool, bool, bool)>()
         })?;
-        let (lambda, d, nu, reward, terminated, truncated, collision, success) = out;
+        let (lambda, d, nu, reward, terminal, _length, collision, success) = out;
         *self.state_steps += 1;
-        Ok(Parsed {
-            observation: vec![lambda, d, nu],
+        Ok(Step {
+            observation: CpgObservation { lambda, d, nu },
             reward,
-            terminated,
-            truncated,
+            terminal,
+            truncated: false,
             info: StepInfo { collision, success },
         })
     }
@@ -944,7 +910,7 @@ impl nac::Environment for GymTask<'_> {
         action: &usize,
         _: &mut R,
     ) -> PyResult<Step<Vec<f64>>> {
-        let parsed = self.call_step(Action::Discrete(*action), false)?;
+        let parsed = self.call_step(Action::Discrete(*action))?;
         Ok(self.finish(parsed))
     }
 }
@@ -970,7 +936,7 @@ impl nac::Environment for Continuous_<'_, '_> {
         action: &Vec<f64>,
         _: &mut R,
     ) -> PyResult<Step<Vec<f64>>> {
-        let parsed = self.0.call_step(Action::Continuous(action), false)?;
+        let parsed = self.0.call_step(Action::Continuous(action))?;
         Ok(self.0.finish(parsed))
     }
 }
@@ -1011,19 +977,7 @@ impl nac::Environment for Paper<'_, '_> {
         action: &usize,
         _: &mut R,
     ) -> PyResult<Step<CpgObservation>> {
-        let parsed = self.0.call_step_raw(*action)?;
-        let observation = cpg(&parsed.observation);
-        let terminal = parsed.terminated;
-        // The task's own length is the learner's T: the learner stops there by its step
-        // count, as in a reproduction, so the length is not reported as a truncation.
-        *self.0.resume = None;
-        Ok(Step {
-            observation,
-            reward: parsed.reward,
-            terminal,
-            truncated: false,
-            info: parsed.info,
-        })
+        self.0.call_step_raw(*action)
     }
 }
 
@@ -1071,6 +1025,40 @@ fn record_dict<'py>(
     Ok(d)
 }
 
+/// The settings, the run start and the learner of run `seed` of `method` under `profile`, as
+/// `bench_tasks::experiments::run` builds them, for the four-parameter flat CPG policy.
+fn paper_start(
+    method: &str,
+    seed: u64,
+    profile: &str,
+) -> PyResult<(MethodSettings, RunStart, Inner)> {
+    let method_value = Method::from_name(method).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "unknown method {method:?} (for example \"off-nac\")"
+        ))
+    })?;
+    let profile = Profile::from_name(profile)
+        .ok_or_else(|| PyValueError::new_err(format!("unknown profile {profile:?}")))?;
+    let settings = MethodSettings::with_profile(method_value, profile);
+    if settings.policy != PolicyForm::Flat4 {
+        return Err(PyValueError::new_err(format!(
+            "{method} does not use the four-parameter flat policy; the Python agent drives only that one"
+        )));
+    }
+    let start = run_start(&settings, seed);
+    let policy = FlatCpgPolicy::four();
+    let theta0 = start.theta0.clone();
+    let inner = match &settings.learner {
+        LearnerSettings::OffNac(c) => Inner::OffPaper(
+            OffNac::new(policy, theta0, c.validate().map_err(value_error)?).map_err(value_error)?,
+        ),
+        LearnerSettings::OnNac(c) => Inner::OnPaper(
+            OnNac::new(policy, theta0, c.validate().map_err(value_error)?).map_err(value_error)?,
+        ),
+    };
+    Ok((settings, start, inner))
+}
+
 /// Seconds that `episodes` learning episodes of run `seed` of `method` take in Rust alone
 /// (the task stepped by `bench_tasks::learning::CrankEnvironment`, no Python), with the
 /// theta after each episode: the baseline of the Python agent's speed on the crank course,
@@ -1084,43 +1072,25 @@ pub fn rust_paper_run_seconds(
     episodes: usize,
     profile: &str,
 ) -> PyResult<(f64, Vec<Vec<f64>>)> {
-    let method = Method::from_name(method)
-        .ok_or_else(|| PyValueError::new_err(format!("unknown method {method:?}")))?;
-    let profile = Profile::from_name(profile)
-        .ok_or_else(|| PyValueError::new_err(format!("unknown profile {profile:?}")))?;
-    let settings = MethodSettings::with_profile(method, profile);
-    let start = run_start(&settings, seed);
+    let (settings, start, mut inner) = paper_start(method, seed, profile)?;
     py.detach(|| -> PyResult<_> {
         let task = bench_tasks::CrankTask::new(settings.task.clone(), start.task_seed)
             .map_err(value_error)?;
         let mut env = bench_tasks::learning::CrankEnvironment::new(task);
         let mut rng = start.learner_rng;
-        let policy = FlatCpgPolicy::four();
         let clock = std::time::Instant::now();
         let mut thetas = Vec::with_capacity(episodes);
-        match &settings.learner {
-            LearnerSettings::OffNac(c) => {
-                let mut l = OffNac::new(policy, start.theta0, c.validate().map_err(value_error)?)
-                    .map_err(value_error)?;
-                for _ in 0..episodes {
-                    thetas.push(
-                        l.run_episode(&mut env, &mut rng)
-                            .map_err(value_error)?
-                            .theta,
-                    );
+        for _ in 0..episodes {
+            let record = match &mut inner {
+                Inner::OffPaper(l) => l.run_episode(&mut env, &mut rng),
+                Inner::OnPaper(l) => l.run_episode(&mut env, &mut rng),
+                _ => {
+                    return Err(PyRuntimeError::new_err(
+                        "paper_start builds only the flat CPG policy's learners",
+                    ));
                 }
-            }
-            LearnerSettings::OnNac(c) => {
-                let mut l = OnNac::new(policy, start.theta0, c.validate().map_err(value_error)?)
-                    .map_err(value_error)?;
-                for _ in 0..episodes {
-                    thetas.push(
-                        l.run_episode(&mut env, &mut rng)
-                            .map_err(value_error)?
-                            .theta,
-                    );
-                }
-            }
+            };
+            thetas.push(record.map_err(value_error)?.theta);
         }
         Ok((clock.elapsed().as_secs_f64(), thetas))
     })

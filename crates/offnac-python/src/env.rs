@@ -159,7 +159,7 @@ impl Episode {
 
 /// An action as the simulator's index. The simulator refuses any index but 0 and 1 with its
 /// own error; a negative action is refused here, where it is still an `i64`.
-fn action_index(action: i64) -> PyResult<usize> {
+pub(crate) fn action_index(action: i64) -> PyResult<usize> {
     usize::try_from(action).map_err(|_| {
         PyValueError::new_err(format!(
             "invalid action {action}: the action must be 0 (omega0) or 1 (impulse)"

@@ -10,13 +10,13 @@
 //! generator across episodes, made by the reset that passes a seed, as a reproduction does.
 
 use bench_tasks::experiments::{Experiment, MethodSettings, Profile};
-use bench_tasks::{CrankConfig, CrankTask, EpisodeEnd, Observation, TaskError};
+use bench_tasks::{CrankConfig, CrankTask, EpisodeEnd, Observation, Outcome, TaskError};
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::env::{encode, task_error};
+use crate::env::{action_index, encode, task_error};
 
 /// The task of `experiment`'s learning runs (`"table1"`, `"table2"` or `"table4"`).
 pub fn experiment_task(experiment: &str) -> PyResult<CrankConfig> {
@@ -100,25 +100,13 @@ impl CrankPaperCore {
     /// One control step: (observation, reward, terminated, truncated, info), with
     /// `info["raw"]` = (Lambda, d, nu) in float64 and the step's `contact` and `passed`.
     fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<StepResult<'py>> {
-        let action = usize::try_from(action).map_err(|_| {
-            PyValueError::new_err(format!(
-                "invalid action {action}: the action must be 0 (omega0) or 1 (impulse)"
-            ))
-        })?;
-        let task = self
-            .task
-            .as_mut()
-            .ok_or_else(|| task_error(TaskError::NoEpisode))?;
-        let out = task.step(action).map_err(task_error)?;
-        let terminated = out.end == Some(EpisodeEnd::Crash);
-        let truncated = out.end == Some(EpisodeEnd::Length);
-        self.terminated = terminated;
+        let out = self.advance(action)?;
         let info = self.info(py, &out.observation, out.contact, out.passed, false)?;
         Ok((
             PyArray1::from_slice(py, &encode(&out.observation)),
             out.reward,
-            terminated,
-            truncated,
+            out.end == Some(EpisodeEnd::Crash),
+            out.end == Some(EpisodeEnd::Length),
             info,
         ))
     }
@@ -128,25 +116,14 @@ impl CrankPaperCore {
     /// truncated, contact, passed).
     #[allow(clippy::type_complexity)]
     fn step_raw(&mut self, action: i64) -> PyResult<(f64, f64, f64, f64, bool, bool, bool, bool)> {
-        let action = usize::try_from(action).map_err(|_| {
-            PyValueError::new_err(format!(
-                "invalid action {action}: the action must be 0 (omega0) or 1 (impulse)"
-            ))
-        })?;
-        let task = self
-            .task
-            .as_mut()
-            .ok_or_else(|| task_error(TaskError::NoEpisode))?;
-        let out = task.step(action).map_err(task_error)?;
-        let terminated = out.end == Some(EpisodeEnd::Crash);
-        self.terminated = terminated;
+        let out = self.advance(action)?;
         let o = &out.observation;
         Ok((
             o.lambda,
             o.d,
             o.nu,
             out.reward,
-            terminated,
+            out.end == Some(EpisodeEnd::Crash),
             out.end == Some(EpisodeEnd::Length),
             out.contact,
             out.passed,
@@ -155,6 +132,18 @@ impl CrankPaperCore {
 }
 
 impl CrankPaperCore {
+    /// One step of the task, remembering whether it ended at a wall.
+    fn advance(&mut self, action: i64) -> PyResult<Outcome> {
+        let action = action_index(action)?;
+        let task = self
+            .task
+            .as_mut()
+            .ok_or_else(|| task_error(TaskError::NoEpisode))?;
+        let out = task.step(action).map_err(task_error)?;
+        self.terminated = out.end == Some(EpisodeEnd::Crash);
+        Ok(out)
+    }
+
     fn info<'py>(
         &self,
         py: Python<'py>,

@@ -122,8 +122,12 @@ fn run_with<P>(
 where
     P: Policy<Observation = CpgObservation, Action = usize> + Clone + Send + 'static,
 {
-    let (mut theta_rng, task_seed, mut rng, eval_seed, mut eval_rng) = derive_seeds(seed);
-    let theta0 = initial_theta(settings.policy, settings.initial, &mut theta_rng);
+    let RunStart {
+        theta0,
+        task_seed,
+        learner_rng: mut rng,
+    } = run_start(settings, seed);
+    let (_, _, _, eval_seed, mut eval_rng) = derive_seeds(seed);
     let mut env = CrankEnvironment::new(CrankTask::new(settings.task.clone(), task_seed)?);
     let (records, theta) = match &settings.learner {
         LearnerSettings::OffNac(c) => {
