@@ -95,6 +95,39 @@ pub enum StatisticsError {
         /// The number asked for.
         resamples: usize,
     },
+    /// One of the two samples of a comparison is empty.
+    #[error("sample {sample:?} of the comparison is empty")]
+    EmptySample {
+        /// Which one.
+        sample: Sample,
+    },
+    /// A value of one of the two samples of a comparison is NaN or infinite.
+    #[error("sample {sample:?}, value {index} is {value}, not a finite number")]
+    NonFiniteSample {
+        /// Which sample.
+        sample: Sample,
+        /// Position in it.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Paired samples of different lengths: run i of X has no partner in Y, or the reverse.
+    #[error("paired samples need as many runs of X ({x}) as of Y ({y})")]
+    PairedLengths {
+        /// Runs of X.
+        x: usize,
+        /// Runs of Y.
+        y: usize,
+    },
+}
+
+/// One of the two samples of a comparison of X with Y.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sample {
+    /// The first, X (P is the probability that X is better).
+    X,
+    /// The second, Y.
+    Y,
 }
 
 /// A point estimate with a confidence interval.
@@ -170,6 +203,237 @@ pub fn interquartile_mean(values: &[f64]) -> f64 {
 pub fn probability_of_improvement(x: &[&[f64]], y: &[&[f64]]) -> Result<f64, StatisticsError> {
     check_pair(x, y)?;
     Ok(improvement(x, y))
+}
+
+/// How the runs of the two samples of a comparison are related.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pairing {
+    /// Independent samples, of any sizes.
+    Independent,
+    /// Run i of X and run i of Y share their seed (theta_0 and the start states): equal
+    /// sizes, and the pairs may be correlated.
+    Paired,
+}
+
+/// Checks the two samples of a comparison: non-empty, finite, and of one length if paired.
+fn check_comparison(x: &[f64], y: &[f64], pairing: Pairing) -> Result<(), StatisticsError> {
+    for (sample, values) in [(Sample::X, x), (Sample::Y, y)] {
+        if values.is_empty() {
+            return Err(StatisticsError::EmptySample { sample });
+        }
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(StatisticsError::NonFiniteSample {
+                sample,
+                index,
+                value: values[index],
+            });
+        }
+    }
+    if pairing == Pairing::Paired && x.len() != y.len() {
+        return Err(StatisticsError::PairedLengths {
+            x: x.len(),
+            y: y.len(),
+        });
+    }
+    Ok(())
+}
+
+/// The tie factor 1 - sum(t^3 - t) / (N^3 - N) of the pooled sample of N values, over its
+/// groups of t equal values: the ratio of the variance of the Wilcoxon-Mann-Whitney
+/// statistic with these ties (mid-ranks) to its variance without ties, under the null.
+/// 0 when all the values are equal.
+fn tie_factor(x: &[f64], y: &[f64]) -> f64 {
+    let mut pooled: Vec<f64> = x.iter().chain(y).copied().collect();
+    pooled.sort_by(f64::total_cmp);
+    let n = pooled.len() as f64;
+    let ties: f64 = pooled
+        .chunk_by(|a, b| a == b)
+        .map(|group| {
+            let t = group.len() as f64;
+            t * t * t - t
+        })
+        .sum();
+    1.0 - ties / (n * n * n - n)
+}
+
+/// The variance of U / (n m) as a function of the parameter phi, in the "LAPH" form of
+/// Fay and Malinovsky (2018, eq. 9): Newcombe's (2006) Method 5, the Hanley-McNeil (1982)
+/// variance with its exponential-model Q1 = phi / (2 - phi), Q2 = 2 phi^2 / (1 + phi) and
+/// both sample sizes replaced by their mean, times the tie factor.
+fn laph_variance(phi: f64, n_x: f64, n_y: f64, tie_factor: f64) -> f64 {
+    let n_star = (n_x + n_y - 2.0) / 2.0;
+    tie_factor * phi * (1.0 - phi) / (n_x * n_y)
+        * (1.0 + n_star * ((1.0 - phi) / (2.0 - phi) + phi / (1.0 + phi)))
+}
+
+/// The root in (below, above) of a function positive at `below` and negative at `above`
+/// (or the reverse), by bisection to the last bit.
+fn bisect(mut below: f64, mut above: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let sign = f(below) > 0.0;
+    for _ in 0..200 {
+        let middle = 0.5 * (below + above);
+        if middle <= below || middle >= above {
+            break;
+        }
+        if (f(middle) > 0.0) == sign {
+            below = middle;
+        } else {
+            above = middle;
+        }
+    }
+    0.5 * (below + above)
+}
+
+/// The score-type interval of Fay and Malinovsky with variance `variance(phi)`: the phi
+/// where the continuity-corrected statistic is z standard errors from phi.
+fn score_interval(estimate: f64, correction: f64, z: f64, variance: impl Fn(f64) -> f64) -> Interval {
+    let low = if estimate - correction <= 0.0 {
+        0.0
+    } else {
+        // (estimate - correction - phi) / sd(phi) falls from +inf at 0 to -z at the
+        // corrected estimate.
+        let a = estimate - correction;
+        bisect(0.0, a, |phi| {
+            if phi <= 0.0 {
+                f64::INFINITY
+            } else {
+                (a - phi) / variance(phi).sqrt() - z
+            }
+        })
+    };
+    let high = if estimate + correction >= 1.0 {
+        1.0
+    } else {
+        let b = estimate + correction;
+        bisect(b, 1.0, |phi| {
+            if phi >= 1.0 {
+                f64::NEG_INFINITY
+            } else {
+                (b - phi) / variance(phi).sqrt() + z
+            }
+        })
+    };
+    Interval {
+        estimate,
+        low,
+        high,
+    }
+}
+
+/// The standard normal quantile function, by Wichura's (1988) algorithm AS 241 (PPND16,
+/// relative error about 1e-16; R's `qnorm`). `p` in (0, 1).
+fn normal_quantile(p: f64) -> f64 {
+    fn ratio(numerator: &[f64; 8], denominator: &[f64; 8], r: f64) -> f64 {
+        let horner = |c: &[f64; 8]| c.iter().rev().fold(0.0, |acc, &c| acc * r + c);
+        horner(numerator) / horner(denominator)
+    }
+    const A: [f64; 8] = [
+        3.387_132_872_796_366_608,
+        1.331_416_678_917_843_774_5e2,
+        1.971_590_950_306_551_442_7e3,
+        1.373_169_376_550_946_112_5e4,
+        4.592_195_393_154_987_145_7e4,
+        6.726_577_092_700_870_085_3e4,
+        3.343_057_558_358_812_810_5e4,
+        2.509_080_928_730_122_672_7e3,
+    ];
+    const B: [f64; 8] = [
+        1.0,
+        4.231_333_070_160_091_125_2e1,
+        6.871_870_074_920_579_083e2,
+        5.394_196_021_424_751_107_7e3,
+        2.121_379_430_158_659_586_7e4,
+        3.930_789_580_009_271_061e4,
+        2.872_908_573_572_194_267_4e4,
+        5.226_495_278_852_854_561e3,
+    ];
+    const C: [f64; 8] = [
+        1.423_437_110_749_683_577_34,
+        4.630_337_846_156_545_295_9,
+        5.769_497_221_460_691_405_5,
+        3.647_848_324_763_204_605_04,
+        1.270_458_252_452_368_382_58,
+        2.417_807_251_774_506_117_7e-1,
+        2.272_384_498_926_918_458_33e-2,
+        7.745_450_142_783_414_076_4e-4,
+    ];
+    const D: [f64; 8] = [
+        1.0,
+        2.053_191_626_637_758_821_87,
+        1.676_384_830_183_803_849_4,
+        6.897_673_349_851_000_045_5e-1,
+        1.481_039_764_274_800_745_9e-1,
+        1.519_866_656_361_645_719_66e-2,
+        5.475_938_084_995_344_946e-4,
+        1.050_750_071_644_416_843_24e-9,
+    ];
+    const E: [f64; 8] = [
+        6.657_904_643_501_103_777_2,
+        5.463_784_911_164_114_369_9,
+        1.784_826_539_917_291_335_8,
+        2.965_605_718_285_048_912_3e-1,
+        2.653_218_952_657_612_309_3e-2,
+        1.242_660_947_388_078_438_6e-3,
+        2.711_555_568_743_487_578_15e-5,
+        2.010_334_399_292_288_132_65e-7,
+    ];
+    const F: [f64; 8] = [
+        1.0,
+        5.998_322_065_558_879_376_9e-1,
+        1.369_298_809_227_358_053_1e-1,
+        1.487_536_129_085_061_485_25e-2,
+        7.868_691_311_456_132_591e-4,
+        1.846_318_317_510_054_681_8e-5,
+        1.421_511_758_316_445_888_7e-7,
+        2.044_263_103_389_939_785_64e-15,
+    ];
+    let q = p - 0.5;
+    if q.abs() <= 0.425 {
+        return q * ratio(&A, &B, 0.180_625 - q * q);
+    }
+    let r = (-(if q < 0.0 { p } else { 1.0 - p }).ln()).sqrt();
+    let value = if r <= 5.0 {
+        ratio(&C, &D, r - 1.6)
+    } else {
+        ratio(&E, &F, r - 5.0)
+    };
+    if q < 0.0 { -value } else { value }
+}
+
+/// The interval of P(X better than Y) at level `confidence`, with a design effect on the
+/// variance (1 for independent samples).
+fn fay_malinovsky(x: &[f64], y: &[f64], z: f64, design_effect: f64) -> Interval {
+    let estimate = improvement(&[x], &[y]);
+    let tie_factor = tie_factor(x, y);
+    if tie_factor <= 0.0 {
+        return Interval {
+            estimate,
+            low: 0.0,
+            high: 1.0,
+        };
+    }
+    let (n_x, n_y) = (x.len() as f64, y.len() as f64);
+    let correction = 0.5 / (n_x * n_y);
+    score_interval(estimate, correction, z, |phi| {
+        design_effect * laph_variance(phi, n_x, n_y, tie_factor)
+    })
+}
+
+/// DeLong's (1988) structural components of U / (n m) with mid-ranks: for each x_i the share
+/// of Y it beats (ties half), for each y_j the share of X that beats it.
+fn structural_components(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let share = |value: f64, sorted: &[f64]| {
+        let below = sorted.partition_point(|b| *b < value);
+        let not_above = sorted.partition_point(|b| *b <= value);
+        (below as f64 + 0.5 * (not_above - below) as f64) / sorted.len() as f64
+    };
+    let mut xs = x.to_vec();
+    xs.sort_by(f64::total_cmp);
+    let mut ys = y.to_vec();
+    ys.sort_by(f64::total_cmp);
+    let v10 = x.iter().map(|&a| share(a, &ys)).collect();
+    let v01 = y.iter().map(|&b| 1.0 - share(b, &xs)).collect();
+    (v10, v01)
 }
 
 /// A percentile bootstrap: `resamples` resamples, two-sided interval at level `confidence`.
@@ -528,5 +792,169 @@ mod tests {
             Bootstrap::new(1000, 1.0),
             Err(StatisticsError::InvalidConfidence { .. })
         ));
+    }
+}
+
+#[cfg(test)]
+mod scratch {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    const EPISODES: usize = 100;
+
+    struct Method {
+        success: f64,
+        no_pass: f64,
+        mean_success: f64,
+        mean_failure: f64,
+    }
+
+    fn first_pass(mean: f64) -> Vec<f64> {
+        let r = 1.0 / mean;
+        let w: Vec<f64> = (1..=EPISODES).map(|k| (1.0 - r).powi(k as i32 - 1)).collect();
+        let total: f64 = w.iter().sum();
+        w.iter().map(|v| v / total).collect()
+    }
+
+    fn pmf(m: &Method) -> Vec<f64> {
+        let mut p = vec![0.0; 2 * EPISODES + 2];
+        for (k, w) in first_pass(m.mean_success).iter().enumerate() {
+            let f = k + 1;
+            p[EPISODES + 1 + EPISODES - f] += m.success * w;
+        }
+        for (k, w) in first_pass(m.mean_failure).iter().enumerate() {
+            let f = k + 1;
+            p[EPISODES - f] += (1.0 - m.success) * (1.0 - m.no_pass) * w;
+        }
+        p[0] += (1.0 - m.success) * m.no_pass;
+        p
+    }
+
+    fn exact_p(px: &[f64], py: &[f64]) -> f64 {
+        let mut below = 0.0;
+        let mut total = 0.0;
+        for (a, b) in px.iter().zip(py) {
+            total += a * (below + 0.5 * b);
+            below += b;
+        }
+        total
+    }
+
+    fn cdf(p: &[f64]) -> Vec<f64> {
+        let mut c = 0.0;
+        let mut out: Vec<f64> = p
+            .iter()
+            .map(|v| {
+                c += v;
+                c
+            })
+            .collect();
+        *out.last_mut().unwrap() = 1.0;
+        out
+    }
+
+    fn draw(cdf: &[f64], u: f64) -> f64 {
+        cdf.partition_point(|c| *c < u).min(cdf.len() - 1) as f64
+    }
+
+    fn delong_logit(x: &[f64], y: &[f64], z: f64, paired: bool) -> Interval {
+        let est = improvement(&[x], &[y]);
+        let (v10, v01) = structural_components(x, y);
+        let var = |v: &[f64]| {
+            let m = mean(v);
+            v.iter().map(|a| (a - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
+        };
+        let variance = if paired {
+            let d: Vec<f64> = v10.iter().zip(&v01).map(|(a, b)| a + b).collect();
+            var(&d) / x.len() as f64
+        } else {
+            var(&v10) / x.len() as f64 + var(&v01) / y.len() as f64
+        };
+        if est <= 0.0 || est >= 1.0 || variance <= 0.0 {
+            return Interval { estimate: est, low: est, high: est };
+        }
+        let l = (est / (1.0 - est)).ln();
+        let h = z * variance.sqrt() / (est * (1.0 - est));
+        let inv = |t: f64| 1.0 / (1.0 + (-t).exp());
+        Interval { estimate: est, low: inv(l - h), high: inv(l + h) }
+    }
+
+    fn design_effect(x: &[f64], y: &[f64]) -> f64 {
+        let (v10, v01) = structural_components(x, y);
+        let var = |v: &[f64]| {
+            let m = mean(v);
+            v.iter().map(|a| (a - m).powi(2)).sum::<f64>()
+        };
+        let d: Vec<f64> = v10.iter().zip(&v01).map(|(a, b)| a + b).collect();
+        let ind = var(&v10) + var(&v01);
+        if ind <= 0.0 { 1.0 } else { var(&d) / ind }
+    }
+
+    #[test]
+    #[ignore]
+    fn scratch_candidates() {
+        let z = normal_quantile(0.975);
+        let y_method = Method { success: 0.1, no_pass: 0.4, mean_success: 30.0, mean_failure: 40.0 };
+        let py = pmf(&y_method);
+        let x_at = |s: f64| pmf(&Method { success: s, no_pass: 0.4, mean_success: 20.0, mean_failure: 40.0 });
+        let p0 = exact_p(&x_at(0.0), &py);
+        let p1 = exact_p(&x_at(1.0), &py);
+        println!("P range {p0} {p1}");
+        let reps = 4000;
+        let names = ["FM", "FMpair", "FMpair>=.5", "N5noTF", "DLlogit", "DLlogitP", "boot"];
+        for &n in &[10usize, 20, 40] {
+            for &lambda in &[0.0, 0.5] {
+                for &target in &[0.5, 0.65, 0.8, 0.95] {
+                    let s = (target - p0) / (p1 - p0);
+                    let px = x_at(s);
+                    let truth = exact_p(&px, &py);
+                    let (cx, cy) = (cdf(&px), cdf(&py));
+                    let mut rng = ChaCha8Rng::seed_from_u64(11);
+                    let mut cover = [0usize; 7];
+                    let mut width = [0.0f64; 7];
+                    let boot = Bootstrap::new(1000, 0.95).unwrap();
+                    let mut x = vec![0.0; n];
+                    let mut y = vec![0.0; n];
+                    let mut bias = 0.0;
+                    for _ in 0..reps {
+                        for i in 0..n {
+                            let u: f64 = rng.random();
+                            let v: f64 = if rng.random::<f64>() < lambda { u } else { rng.random() };
+                            x[i] = draw(&cx, u);
+                            y[i] = draw(&cy, v);
+                        }
+                        let d = design_effect(&x, &y);
+                        let ints = [
+                            fay_malinovsky(&x, &y, z, 1.0),
+                            fay_malinovsky(&x, &y, z, d),
+                            fay_malinovsky(&x, &y, z, d.max(0.5)),
+                            {
+                                let est = improvement(&[&x], &[&y]);
+                                let c = 0.5 / (n * n) as f64;
+                                score_interval(est, c, z, |phi| laph_variance(phi, n as f64, n as f64, 1.0))
+                            },
+                            delong_logit(&x, &y, z, false),
+                            delong_logit(&x, &y, z, true),
+                            if n <= 10 && false { Interval { estimate: 0.0, low: 0.0, high: 0.0 } } else {
+                                boot.probability_of_improvement(&[&x], &[&y], &mut rng).unwrap()
+                            },
+                        ];
+                        bias += ints[0].estimate - truth;
+                        for (k, i) in ints.iter().enumerate() {
+                            if i.low <= truth && truth <= i.high {
+                                cover[k] += 1;
+                            }
+                            width[k] += i.high - i.low;
+                        }
+                    }
+                    let mut line = format!("n={n:2} lam={lambda} P={truth:.4} s={s:.3} bias={:+.4} |", bias / reps as f64);
+                    for k in 0..7 {
+                        line += &format!(" {}={:.3}/{:.2}", names[k], cover[k] as f64 / reps as f64, width[k] / reps as f64);
+                    }
+                    println!("{line}");
+                }
+            }
+        }
     }
 }
