@@ -880,6 +880,45 @@ mod scratch {
         Interval { estimate: est, low: inv(l - h), high: inv(l + h) }
     }
 
+    fn delong_var(x: &[f64], y: &[f64], paired: bool) -> f64 {
+        let (v10, v01) = structural_components(x, y);
+        let var = |v: &[f64]| {
+            let m = mean(v);
+            v.iter().map(|a| (a - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
+        };
+        if paired {
+            let d: Vec<f64> = v10.iter().zip(&v01).map(|(a, b)| a + b).collect();
+            var(&d) / x.len() as f64
+        } else {
+            var(&v10) / x.len() as f64 + var(&v01) / y.len() as f64
+        }
+    }
+
+    fn wilson_eff(x: &[f64], y: &[f64], z: f64, paired: bool, cc: bool, fallback_full: bool) -> Interval {
+        let est = improvement(&[x], &[y]);
+        let v = delong_var(x, y, paired);
+        let nmin = x.len().min(y.len()) as f64;
+        let n_eff = if est <= 0.0 || est >= 1.0 || v <= 0.0 {
+            if fallback_full { (x.len() * y.len()) as f64 } else { nmin }
+        } else {
+            est * (1.0 - est) / v
+        };
+        let c = if cc { 0.5 / (x.len() * y.len()) as f64 } else { 0.0 };
+        score_interval(est, c, z, |phi| phi * (1.0 - phi) / n_eff)
+    }
+
+    fn max_rule(x: &[f64], y: &[f64], z: f64, paired: bool, tf_on: bool) -> Interval {
+        let est = improvement(&[x], &[y]);
+        let v = delong_var(x, y, paired);
+        let ratio = if est <= 0.0 || est >= 1.0 || v <= 0.0 { 0.0 } else { v / (est * (1.0 - est)) };
+        let tf = if tf_on { tie_factor(x, y) } else { 1.0 };
+        let (nx, ny) = (x.len() as f64, y.len() as f64);
+        let c = 0.5 / (nx * ny);
+        score_interval(est, c, z, |phi| {
+            laph_variance(phi, nx, ny, tf).max(ratio * phi * (1.0 - phi))
+        })
+    }
+
     fn design_effect(x: &[f64], y: &[f64]) -> f64 {
         let (v10, v01) = structural_components(x, y);
         let var = |v: &[f64]| {
@@ -895,64 +934,71 @@ mod scratch {
     #[ignore]
     fn scratch_candidates() {
         let z = normal_quantile(0.975);
-        let y_method = Method { success: 0.1, no_pass: 0.4, mean_success: 30.0, mean_failure: 40.0 };
-        let py = pmf(&y_method);
-        let x_at = |s: f64| pmf(&Method { success: s, no_pass: 0.4, mean_success: 20.0, mean_failure: 40.0 });
-        let p0 = exact_p(&x_at(0.0), &py);
-        let p1 = exact_p(&x_at(1.0), &py);
-        println!("P range {p0} {p1}");
+        let with_boot = std::env::var("BOOT").is_ok();
+        let families: Vec<(Method, Box<dyn Fn(f64) -> Method>)> = vec![
+            (
+                Method { success: 0.1, no_pass: 0.4, mean_success: 30.0, mean_failure: 40.0 },
+                Box::new(|s| Method { success: s, no_pass: 0.4, mean_success: 20.0, mean_failure: 40.0 }),
+            ),
+            (
+                Method { success: 0.2, no_pass: 0.3, mean_success: 40.0, mean_failure: 30.0 },
+                Box::new(|s| Method { success: s, no_pass: 0.6, mean_success: 10.0, mean_failure: 60.0 }),
+            ),
+        ];
         let reps = 4000;
-        let names = ["FM", "FMpair", "FMpair>=.5", "N5noTF", "DLlogit", "DLlogitP", "boot"];
-        for &n in &[10usize, 20, 40] {
-            for &lambda in &[0.0, 0.5] {
-                for &target in &[0.5, 0.65, 0.8, 0.95] {
-                    let s = (target - p0) / (p1 - p0);
-                    let px = x_at(s);
-                    let truth = exact_p(&px, &py);
-                    let (cx, cy) = (cdf(&px), cdf(&py));
-                    let mut rng = ChaCha8Rng::seed_from_u64(11);
-                    let mut cover = [0usize; 7];
-                    let mut width = [0.0f64; 7];
-                    let boot = Bootstrap::new(1000, 0.95).unwrap();
-                    let mut x = vec![0.0; n];
-                    let mut y = vec![0.0; n];
-                    let mut bias = 0.0;
-                    for _ in 0..reps {
-                        for i in 0..n {
-                            let u: f64 = rng.random();
-                            let v: f64 = if rng.random::<f64>() < lambda { u } else { rng.random() };
-                            x[i] = draw(&cx, u);
-                            y[i] = draw(&cy, v);
-                        }
-                        let d = design_effect(&x, &y);
-                        let ints = [
-                            fay_malinovsky(&x, &y, z, 1.0),
-                            fay_malinovsky(&x, &y, z, d),
-                            fay_malinovsky(&x, &y, z, d.max(0.5)),
-                            {
-                                let est = improvement(&[&x], &[&y]);
-                                let c = 0.5 / (n * n) as f64;
-                                score_interval(est, c, z, |phi| laph_variance(phi, n as f64, n as f64, 1.0))
-                            },
-                            delong_logit(&x, &y, z, false),
-                            delong_logit(&x, &y, z, true),
-                            if n <= 10 && false { Interval { estimate: 0.0, low: 0.0, high: 0.0 } } else {
-                                boot.probability_of_improvement(&[&x], &[&y], &mut rng).unwrap()
-                            },
-                        ];
-                        bias += ints[0].estimate - truth;
-                        for (k, i) in ints.iter().enumerate() {
-                            if i.low <= truth && truth <= i.high {
-                                cover[k] += 1;
+        let names = ["FM", "WilP", "MaxI", "MaxP", "MaxPnoTF", "boot"];
+        for (f, (y_method, x_of)) in families.iter().enumerate() {
+            let py = pmf(y_method);
+            let p0 = exact_p(&pmf(&x_of(0.0)), &py);
+            let p1 = exact_p(&pmf(&x_of(1.0)), &py);
+            println!("family {f}: P range {p0} {p1}");
+            for &n in &[10usize, 20, 40] {
+                for &lambda in &[0.0, 0.5] {
+                    for &target in &[0.5, 0.65, 0.8, 0.95] {
+                        let s = (target - p0) / (p1 - p0);
+                        let px = pmf(&x_of(s));
+                        let truth = exact_p(&px, &py);
+                        let (cx, cy) = (cdf(&px), cdf(&py));
+                        let mut rng = ChaCha8Rng::seed_from_u64(11);
+                        let mut cover = [0usize; 6];
+                        let mut width = [0.0f64; 6];
+                        let boot = Bootstrap::new(1000, 0.95).unwrap();
+                        let mut x = vec![0.0; n];
+                        let mut y = vec![0.0; n];
+                        let mut bias = 0.0;
+                        for _ in 0..reps {
+                            for i in 0..n {
+                                let u: f64 = rng.random();
+                                let v: f64 = if rng.random::<f64>() < lambda { u } else { rng.random() };
+                                x[i] = draw(&cx, u);
+                                y[i] = draw(&cy, v);
                             }
-                            width[k] += i.high - i.low;
+                            let ints = [
+                                fay_malinovsky(&x, &y, z, 1.0),
+                                wilson_eff(&x, &y, z, true, false, false),
+                                max_rule(&x, &y, z, false, true),
+                                max_rule(&x, &y, z, true, true),
+                                max_rule(&x, &y, z, true, false),
+                                if with_boot {
+                                    boot.probability_of_improvement(&[&x], &[&y], &mut rng).unwrap()
+                                } else {
+                                    Interval { estimate: 0.0, low: 0.0, high: 0.0 }
+                                },
+                            ];
+                            bias += ints[0].estimate - truth;
+                            for (k, i) in ints.iter().enumerate() {
+                                if i.low <= truth && truth <= i.high {
+                                    cover[k] += 1;
+                                }
+                                width[k] += i.high - i.low;
+                            }
                         }
+                        let mut line = format!("f{f} n={n:2} lam={lambda} P={truth:.4} s={s:.3} bias={:+.4} |", bias / reps as f64);
+                        for k in 0..6 {
+                            line += &format!(" {}={:.3}/{:.2}", names[k], cover[k] as f64 / reps as f64, width[k] / reps as f64);
+                        }
+                        println!("{line}");
                     }
-                    let mut line = format!("n={n:2} lam={lambda} P={truth:.4} s={s:.3} bias={:+.4} |", bias / reps as f64);
-                    for k in 0..7 {
-                        line += &format!(" {}={:.3}/{:.2}", names[k], cover[k] as f64 / reps as f64, width[k] / reps as f64);
-                    }
-                    println!("{line}");
                 }
             }
         }
