@@ -211,8 +211,86 @@ pub enum Pairing {
     /// Independent samples, of any sizes.
     Independent,
     /// Run i of X and run i of Y share their seed (theta_0 and the start states): equal
-    /// sizes, and the pairs may be correlated.
+    /// sizes, and the two runs of a pair may be correlated.
     Paired,
+}
+
+/// The interval of P(X better than Y) = P(X > Y) + P(X = Y) / 2 (a random run of X against
+/// an independent random run of Y; [`probability_of_improvement`] with one stratum) at level
+/// `confidence`, from the ranks alone, without resampling. `docs/interval.md` has the method,
+/// its sources and its measured coverage.
+///
+/// It is a score-type interval: the values phi of P for which the continuity-corrected
+/// estimate lies within z standard errors *evaluated at phi* (as the Wilson interval does
+/// for a proportion), so that it stays inside [0, 1] and keeps a width where every run of X
+/// beats every run of Y (estimate 1) or loses to it (estimate 0). The standard error at phi
+/// is the larger of two:
+///
+/// - the variance of Fay and Malinovsky (2018, Statistics in Medicine 37:3991, the
+///   asymptotic interval of R's `asht::wmwTest`): Newcombe's (2006) Method 5, the
+///   Hanley-McNeil (1982) variance at phi with both sample sizes replaced by their mean,
+///   times the tie factor of the mid-ranks. At phi = 1/2 it is the variance of the
+///   Wilcoxon-Mann-Whitney test with ties, so the interval excludes 1/2 where that test
+///   (with continuity correction) rejects. It comes from a model (Lehmann alternatives) and
+///   can be too small where the samples are far from it;
+/// - the nonparametric variance of the U statistic, DeLong et al.'s (1988) structural
+///   components with mid-ranks; with [`Pairing::Paired`] summed over each seed pair (the
+///   one-pair-per-cluster case of Obuchowski 1997), so that a correlation between the two
+///   runs of a seed enters. It is carried to phi as an effective sample size
+///   n_eff = P(1 - P) / variance at the estimate (Mee 1990), variance phi (1 - phi) / n_eff;
+///   absent where the estimate is 0 or 1 or a sample has a single run.
+///
+/// Neither alone covers 95 % on the tied, discrete scores of the experiments (0.930 and
+/// 0.877 in the worst cells of docs/interval.md); the larger of the two does (at least 0.94
+/// in every cell). Ties count one half (mid-ranks). If all the values are equal the interval
+/// is [0, 1]. With [`Pairing::Paired`] the estimate still compares every run of X with every
+/// run of Y (the same number as [`probability_of_improvement`]).
+///
+/// ```
+/// use bench_tasks::statistics::{Pairing, probability_of_improvement_interval};
+///
+/// // Every run of X beats every run of Y: the estimate is 1, the interval is not a point.
+/// let x = [20.0, 35.0, 41.0, 50.0, 52.0];
+/// let y = [0.0, 0.0, 3.0, 12.0, 18.0];
+/// let p = probability_of_improvement_interval(&x, &y, Pairing::Paired, 0.95)?;
+/// assert_eq!((p.estimate, p.high), (1.0, 1.0));
+/// assert!(p.low > 0.5 && p.low < 0.9);
+/// # Ok::<(), bench_tasks::statistics::StatisticsError>(())
+/// ```
+pub fn probability_of_improvement_interval(
+    x: &[f64],
+    y: &[f64],
+    pairing: Pairing,
+    confidence: f64,
+) -> Result<Interval, StatisticsError> {
+    check_comparison(x, y, pairing)?;
+    if !(confidence > 0.0 && confidence < 1.0) {
+        return Err(StatisticsError::InvalidConfidence { confidence });
+    }
+    let estimate = improvement(&[x], &[y]);
+    // From the tail, which keeps its digits for a level near 1 (z = 8.2 for the largest).
+    let z = -normal_quantile(0.5 * (1.0 - confidence));
+    let ties = tie_factor(x, y);
+    // All values equal: the samples say nothing about the order.
+    if ties <= 0.0 {
+        return Ok(Interval {
+            estimate,
+            low: 0.0,
+            high: 1.0,
+        });
+    }
+    let (n_x, n_y) = (x.len() as f64, y.len() as f64);
+    // The nonparametric variance over P (1 - P): 1 / n_eff.
+    let per_unit = match rank_variance(x, y, estimate, pairing) {
+        Some(variance) if estimate > 0.0 && estimate < 1.0 => {
+            variance / (estimate * (1.0 - estimate))
+        }
+        _ => 0.0,
+    };
+    let variance = |phi: f64| {
+        laph_variance(phi, n_x, n_y, ties).max(per_unit * phi * (1.0 - phi))
+    };
+    Ok(score_interval(estimate, 0.5 / (n_x * n_y), z, variance))
 }
 
 /// Checks the two samples of a comparison: non-empty, finite, and of one length if paired.
@@ -239,9 +317,8 @@ fn check_comparison(x: &[f64], y: &[f64], pairing: Pairing) -> Result<(), Statis
 }
 
 /// The tie factor 1 - sum(t^3 - t) / (N^3 - N) of the pooled sample of N values, over its
-/// groups of t equal values: the ratio of the variance of the Wilcoxon-Mann-Whitney
-/// statistic with these ties (mid-ranks) to its variance without ties, under the null.
-/// 0 when all the values are equal.
+/// groups of t equal values: the variance of the Wilcoxon-Mann-Whitney statistic with these
+/// ties (mid-ranks) over its variance without ties, under the null. 0 when all are equal.
 fn tie_factor(x: &[f64], y: &[f64]) -> f64 {
     let mut pooled: Vec<f64> = x.iter().chain(y).copied().collect();
     pooled.sort_by(f64::total_cmp);
@@ -256,26 +333,63 @@ fn tie_factor(x: &[f64], y: &[f64]) -> f64 {
     1.0 - ties / (n * n * n - n)
 }
 
-/// The variance of U / (n m) as a function of the parameter phi, in the "LAPH" form of
-/// Fay and Malinovsky (2018, eq. 9): Newcombe's (2006) Method 5, the Hanley-McNeil (1982)
-/// variance with its exponential-model Q1 = phi / (2 - phi), Q2 = 2 phi^2 / (1 + phi) and
-/// both sample sizes replaced by their mean, times the tie factor.
+/// The variance of U / (n_x n_y) at P = phi in the "LAPH" form of Fay and Malinovsky (2018,
+/// the `VLAPH` of `asht`), Newcombe's (2006) Method 5 times the tie factor:
+/// tf phi (1 - phi) / (n_x n_y) [1 + (n_x + n_y - 2) / 2 ((1 - phi) / (2 - phi) + phi / (1 + phi))],
+/// the Hanley-McNeil (1982) variance with its exponential-model Q1 = phi / (2 - phi) and
+/// Q2 = 2 phi^2 / (1 + phi), and both n_x - 1 and n_y - 1 replaced by their mean.
 fn laph_variance(phi: f64, n_x: f64, n_y: f64, tie_factor: f64) -> f64 {
     let n_star = (n_x + n_y - 2.0) / 2.0;
     tie_factor * phi * (1.0 - phi) / (n_x * n_y)
         * (1.0 + n_star * ((1.0 - phi) / (2.0 - phi) + phi / (1.0 + phi)))
 }
 
-/// The root in (below, above) of a function positive at `below` and negative at `above`
-/// (or the reverse), by bisection to the last bit.
+/// The nonparametric variance of U / (n_x n_y) from DeLong et al.'s (1988) structural
+/// components with mid-ranks, V10_i (the share of Y that x_i beats) and V01_j (the share of
+/// X that beats y_j), both of mean `estimate`: s10 / n_x + s01 / n_y for independent
+/// samples, and for paired ones the sample variance of V10_i + V01_i over the n pairs, over
+/// n (the first-order term of U when x_i and y_i may be dependent; Obuchowski 1997 with one
+/// run of each method per cluster). None where a sample variance needs a second run.
+fn rank_variance(x: &[f64], y: &[f64], estimate: f64, pairing: Pairing) -> Option<f64> {
+    let share = |value: f64, sorted: &[f64]| {
+        let below = sorted.partition_point(|b| *b < value);
+        let not_above = sorted.partition_point(|b| *b <= value);
+        (below as f64 + 0.5 * (not_above - below) as f64) / sorted.len() as f64
+    };
+    let mut sorted_x = x.to_vec();
+    sorted_x.sort_by(f64::total_cmp);
+    let mut sorted_y = y.to_vec();
+    sorted_y.sort_by(f64::total_cmp);
+    let v10: Vec<f64> = x.iter().map(|&a| share(a, &sorted_y)).collect();
+    let v01: Vec<f64> = y.iter().map(|&b| 1.0 - share(b, &sorted_x)).collect();
+    // The sample variance of values of mean `centre`, over their number.
+    let spread = |values: &[f64], centre: f64| {
+        let n = values.len() as f64;
+        values.iter().map(|v| (v - centre) * (v - centre)).sum::<f64>() / (n - 1.0) / n
+    };
+    match pairing {
+        Pairing::Independent if x.len() >= 2 && y.len() >= 2 => {
+            Some(spread(&v10, estimate) + spread(&v01, estimate))
+        }
+        Pairing::Paired if x.len() >= 2 => {
+            let sums: Vec<f64> = v10.iter().zip(&v01).map(|(a, b)| a + b).collect();
+            Some(spread(&sums, 2.0 * estimate))
+        }
+        _ => None,
+    }
+}
+
+/// The root in (below, above) of a function whose sign at `below` differs from its sign at
+/// `above`, by bisection to an interval of 1e-16 or less (a subinterval of [0, 1]: at most
+/// 54 halvings).
 fn bisect(mut below: f64, mut above: f64, f: impl Fn(f64) -> f64) -> f64 {
-    let sign = f(below) > 0.0;
-    for _ in 0..200 {
+    let positive_below = f(below) > 0.0;
+    while above - below > 1e-16 {
         let middle = 0.5 * (below + above);
         if middle <= below || middle >= above {
             break;
         }
-        if (f(middle) > 0.0) == sign {
+        if (f(middle) > 0.0) == positive_below {
             below = middle;
         } else {
             above = middle;
@@ -284,32 +398,39 @@ fn bisect(mut below: f64, mut above: f64, f: impl Fn(f64) -> f64) -> f64 {
     0.5 * (below + above)
 }
 
-/// The score-type interval of Fay and Malinovsky with variance `variance(phi)`: the phi
-/// where the continuity-corrected statistic is z standard errors from phi.
-fn score_interval(estimate: f64, correction: f64, z: f64, variance: impl Fn(f64) -> f64) -> Interval {
-    let low = if estimate - correction <= 0.0 {
+/// The score interval of an estimate with continuity correction `correction` and variance
+/// `variance(phi)`: from the phi where (estimate - correction - phi) / sd(phi) = z up to the
+/// phi where (estimate + correction - phi) / sd(phi) = -z. Both ratios fall as phi rises
+/// (for a variance of the form c phi (1 - phi) and for the LAPH variance, so for their
+/// maximum), from +infinity at 0 to -infinity at 1; an end whose corrected estimate is
+/// already at or past 0 (or 1) is 0 (or 1).
+fn score_interval(
+    estimate: f64,
+    correction: f64,
+    z: f64,
+    variance: impl Fn(f64) -> f64,
+) -> Interval {
+    let lower = estimate - correction;
+    let low = if lower <= 0.0 {
         0.0
     } else {
-        // (estimate - correction - phi) / sd(phi) falls from +inf at 0 to -z at the
-        // corrected estimate.
-        let a = estimate - correction;
-        bisect(0.0, a, |phi| {
+        bisect(0.0, lower, |phi| {
             if phi <= 0.0 {
                 f64::INFINITY
             } else {
-                (a - phi) / variance(phi).sqrt() - z
+                (lower - phi) / variance(phi).sqrt() - z
             }
         })
     };
-    let high = if estimate + correction >= 1.0 {
+    let upper = estimate + correction;
+    let high = if upper >= 1.0 {
         1.0
     } else {
-        let b = estimate + correction;
-        bisect(b, 1.0, |phi| {
+        bisect(upper, 1.0, |phi| {
             if phi >= 1.0 {
                 f64::NEG_INFINITY
             } else {
-                (b - phi) / variance(phi).sqrt() + z
+                (upper - phi) / variance(phi).sqrt() + z
             }
         })
     };
@@ -398,42 +519,6 @@ fn normal_quantile(p: f64) -> f64 {
         ratio(&E, &F, r - 5.0)
     };
     if q < 0.0 { -value } else { value }
-}
-
-/// The interval of P(X better than Y) at level `confidence`, with a design effect on the
-/// variance (1 for independent samples).
-fn fay_malinovsky(x: &[f64], y: &[f64], z: f64, design_effect: f64) -> Interval {
-    let estimate = improvement(&[x], &[y]);
-    let tie_factor = tie_factor(x, y);
-    if tie_factor <= 0.0 {
-        return Interval {
-            estimate,
-            low: 0.0,
-            high: 1.0,
-        };
-    }
-    let (n_x, n_y) = (x.len() as f64, y.len() as f64);
-    let correction = 0.5 / (n_x * n_y);
-    score_interval(estimate, correction, z, |phi| {
-        design_effect * laph_variance(phi, n_x, n_y, tie_factor)
-    })
-}
-
-/// DeLong's (1988) structural components of U / (n m) with mid-ranks: for each x_i the share
-/// of Y it beats (ties half), for each y_j the share of X that beats it.
-fn structural_components(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let share = |value: f64, sorted: &[f64]| {
-        let below = sorted.partition_point(|b| *b < value);
-        let not_above = sorted.partition_point(|b| *b <= value);
-        (below as f64 + 0.5 * (not_above - below) as f64) / sorted.len() as f64
-    };
-    let mut xs = x.to_vec();
-    xs.sort_by(f64::total_cmp);
-    let mut ys = y.to_vec();
-    ys.sort_by(f64::total_cmp);
-    let v10 = x.iter().map(|&a| share(a, &ys)).collect();
-    let v01 = y.iter().map(|&b| 1.0 - share(b, &xs)).collect();
-    (v10, v01)
 }
 
 /// A percentile bootstrap: `resamples` resamples, two-sided interval at level `confidence`.
@@ -793,214 +878,212 @@ mod tests {
             Err(StatisticsError::InvalidConfidence { .. })
         ));
     }
-}
 
-#[cfg(test)]
-mod scratch {
-    use super::*;
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
-
-    const EPISODES: usize = 100;
-
-    struct Method {
-        success: f64,
-        no_pass: f64,
-        mean_success: f64,
-        mean_failure: f64,
-    }
-
-    fn first_pass(mean: f64) -> Vec<f64> {
-        let r = 1.0 / mean;
-        let w: Vec<f64> = (1..=EPISODES).map(|k| (1.0 - r).powi(k as i32 - 1)).collect();
-        let total: f64 = w.iter().sum();
-        w.iter().map(|v| v / total).collect()
-    }
-
-    fn pmf(m: &Method) -> Vec<f64> {
-        let mut p = vec![0.0; 2 * EPISODES + 2];
-        for (k, w) in first_pass(m.mean_success).iter().enumerate() {
-            let f = k + 1;
-            p[EPISODES + 1 + EPISODES - f] += m.success * w;
-        }
-        for (k, w) in first_pass(m.mean_failure).iter().enumerate() {
-            let f = k + 1;
-            p[EPISODES - f] += (1.0 - m.success) * (1.0 - m.no_pass) * w;
-        }
-        p[0] += (1.0 - m.success) * m.no_pass;
-        p
-    }
-
-    fn exact_p(px: &[f64], py: &[f64]) -> f64 {
-        let mut below = 0.0;
-        let mut total = 0.0;
-        for (a, b) in px.iter().zip(py) {
-            total += a * (below + 0.5 * b);
-            below += b;
-        }
-        total
-    }
-
-    fn cdf(p: &[f64]) -> Vec<f64> {
-        let mut c = 0.0;
-        let mut out: Vec<f64> = p
-            .iter()
-            .map(|v| {
-                c += v;
-                c
-            })
-            .collect();
-        *out.last_mut().unwrap() = 1.0;
-        out
-    }
-
-    fn draw(cdf: &[f64], u: f64) -> f64 {
-        cdf.partition_point(|c| *c < u).min(cdf.len() - 1) as f64
-    }
-
-    fn delong_logit(x: &[f64], y: &[f64], z: f64, paired: bool) -> Interval {
-        let est = improvement(&[x], &[y]);
-        let (v10, v01) = structural_components(x, y);
-        let var = |v: &[f64]| {
-            let m = mean(v);
-            v.iter().map(|a| (a - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
-        };
-        let variance = if paired {
-            let d: Vec<f64> = v10.iter().zip(&v01).map(|(a, b)| a + b).collect();
-            var(&d) / x.len() as f64
-        } else {
-            var(&v10) / x.len() as f64 + var(&v01) / y.len() as f64
-        };
-        if est <= 0.0 || est >= 1.0 || variance <= 0.0 {
-            return Interval { estimate: est, low: est, high: est };
-        }
-        let l = (est / (1.0 - est)).ln();
-        let h = z * variance.sqrt() / (est * (1.0 - est));
-        let inv = |t: f64| 1.0 / (1.0 + (-t).exp());
-        Interval { estimate: est, low: inv(l - h), high: inv(l + h) }
-    }
-
-    fn delong_var(x: &[f64], y: &[f64], paired: bool) -> f64 {
-        let (v10, v01) = structural_components(x, y);
-        let var = |v: &[f64]| {
-            let m = mean(v);
-            v.iter().map(|a| (a - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)
-        };
-        if paired {
-            let d: Vec<f64> = v10.iter().zip(&v01).map(|(a, b)| a + b).collect();
-            var(&d) / x.len() as f64
-        } else {
-            var(&v10) / x.len() as f64 + var(&v01) / y.len() as f64
+    #[test]
+    fn the_normal_quantile_matches_tables() {
+        // Abramowitz and Stegun (1964), Table 26.5, and Z95 to its last digit.
+        assert_eq!(normal_quantile(0.5), 0.0);
+        assert!((normal_quantile(0.975) - Z95).abs() < 1e-15);
+        assert!((normal_quantile(0.995) - 2.575_829_303_548_901).abs() < 1e-14);
+        assert!((normal_quantile(0.9) - 1.281_551_565_544_601).abs() < 1e-14);
+        assert!((normal_quantile(0.025) + Z95).abs() < 1e-15);
+        // The far tail (r > 5 in AS 241): the Mills ratio series, p = phi(x) / |x| (1 - 1/x^2
+        // + 3/x^4 - 15/x^6 + 105/x^8), truncated before a term of relative size
+        // 945 / x^10 < 3e-7 (x < -9.2).
+        for p in [1e-20, 1e-30, 1e-100] {
+            let x: f64 = normal_quantile(p);
+            let x2 = x * x;
+            let density = (-0.5 * x2).exp() / (2.0 * std::f64::consts::PI).sqrt();
+            let x4 = x2 * x2;
+            let series = density / x.abs()
+                * (1.0 - 1.0 / x2 + 3.0 / x4 - 15.0 / (x4 * x2) + 105.0 / (x4 * x4));
+            assert!((series / p - 1.0).abs() < 1e-6, "{p}: {x}");
         }
     }
 
-    fn wilson_eff(x: &[f64], y: &[f64], z: f64, paired: bool, cc: bool, fallback_full: bool) -> Interval {
-        let est = improvement(&[x], &[y]);
-        let v = delong_var(x, y, paired);
-        let nmin = x.len().min(y.len()) as f64;
-        let n_eff = if est <= 0.0 || est >= 1.0 || v <= 0.0 {
-            if fallback_full { (x.len() * y.len()) as f64 } else { nmin }
-        } else {
-            est * (1.0 - est) / v
+    /// The ratings of Hanley and McNeil (1982, Table 1), the worked example of Newcombe
+    /// (2006) and of `asht::wmwTest`: 51 abnormal and 58 normal CT images rated 1 to 5.
+    fn hanley_mcneil() -> (Vec<f64>, Vec<f64>) {
+        let expand = |counts: [usize; 5]| -> Vec<f64> {
+            (1..=5)
+                .zip(counts)
+                .flat_map(|(rating, count)| std::iter::repeat_n(rating as f64, count))
+                .collect()
         };
-        let c = if cc { 0.5 / (x.len() * y.len()) as f64 } else { 0.0 };
-        score_interval(est, c, z, |phi| phi * (1.0 - phi) / n_eff)
-    }
-
-    fn max_rule(x: &[f64], y: &[f64], z: f64, paired: bool, tf_on: bool) -> Interval {
-        let est = improvement(&[x], &[y]);
-        let v = delong_var(x, y, paired);
-        let ratio = if est <= 0.0 || est >= 1.0 || v <= 0.0 { 0.0 } else { v / (est * (1.0 - est)) };
-        let tf = if tf_on { tie_factor(x, y) } else { 1.0 };
-        let (nx, ny) = (x.len() as f64, y.len() as f64);
-        let c = 0.5 / (nx * ny);
-        score_interval(est, c, z, |phi| {
-            laph_variance(phi, nx, ny, tf).max(ratio * phi * (1.0 - phi))
-        })
-    }
-
-    fn design_effect(x: &[f64], y: &[f64]) -> f64 {
-        let (v10, v01) = structural_components(x, y);
-        let var = |v: &[f64]| {
-            let m = mean(v);
-            v.iter().map(|a| (a - m).powi(2)).sum::<f64>()
-        };
-        let d: Vec<f64> = v10.iter().zip(&v01).map(|(a, b)| a + b).collect();
-        let ind = var(&v10) + var(&v01);
-        if ind <= 0.0 { 1.0 } else { var(&d) / ind }
+        (expand([3, 2, 2, 11, 33]), expand([33, 6, 6, 11, 2]))
     }
 
     #[test]
-    #[ignore]
-    fn scratch_candidates() {
-        let z = normal_quantile(0.975);
-        let with_boot = std::env::var("BOOT").is_ok();
-        let families: Vec<(Method, Box<dyn Fn(f64) -> Method>)> = vec![
-            (
-                Method { success: 0.1, no_pass: 0.4, mean_success: 30.0, mean_failure: 40.0 },
-                Box::new(|s| Method { success: s, no_pass: 0.4, mean_success: 20.0, mean_failure: 40.0 }),
-            ),
-            (
-                Method { success: 0.2, no_pass: 0.3, mean_success: 40.0, mean_failure: 30.0 },
-                Box::new(|s| Method { success: s, no_pass: 0.6, mean_success: 10.0, mean_failure: 60.0 }),
-            ),
-        ];
-        let reps = 4000;
-        let names = ["FM", "WilP", "MaxI", "MaxP", "MaxPnoTF", "boot"];
-        for (f, (y_method, x_of)) in families.iter().enumerate() {
-            let py = pmf(y_method);
-            let p0 = exact_p(&pmf(&x_of(0.0)), &py);
-            let p1 = exact_p(&pmf(&x_of(1.0)), &py);
-            println!("family {f}: P range {p0} {p1}");
-            for &n in &[10usize, 20, 40] {
-                for &lambda in &[0.0, 0.5] {
-                    for &target in &[0.5, 0.65, 0.8, 0.95] {
-                        let s = (target - p0) / (p1 - p0);
-                        let px = pmf(&x_of(s));
-                        let truth = exact_p(&px, &py);
-                        let (cx, cy) = (cdf(&px), cdf(&py));
-                        let mut rng = ChaCha8Rng::seed_from_u64(11);
-                        let mut cover = [0usize; 6];
-                        let mut width = [0.0f64; 6];
-                        let boot = Bootstrap::new(1000, 0.95).unwrap();
-                        let mut x = vec![0.0; n];
-                        let mut y = vec![0.0; n];
-                        let mut bias = 0.0;
-                        for _ in 0..reps {
-                            for i in 0..n {
-                                let u: f64 = rng.random();
-                                let v: f64 = if rng.random::<f64>() < lambda { u } else { rng.random() };
-                                x[i] = draw(&cx, u);
-                                y[i] = draw(&cy, v);
-                            }
-                            let ints = [
-                                fay_malinovsky(&x, &y, z, 1.0),
-                                wilson_eff(&x, &y, z, true, false, false),
-                                max_rule(&x, &y, z, false, true),
-                                max_rule(&x, &y, z, true, true),
-                                max_rule(&x, &y, z, true, false),
-                                if with_boot {
-                                    boot.probability_of_improvement(&[&x], &[&y], &mut rng).unwrap()
-                                } else {
-                                    Interval { estimate: 0.0, low: 0.0, high: 0.0 }
-                                },
-                            ];
-                            bias += ints[0].estimate - truth;
-                            for (k, i) in ints.iter().enumerate() {
-                                if i.low <= truth && truth <= i.high {
-                                    cover[k] += 1;
-                                }
-                                width[k] += i.high - i.low;
-                            }
-                        }
-                        let mut line = format!("f{f} n={n:2} lam={lambda} P={truth:.4} s={s:.3} bias={:+.4} |", bias / reps as f64);
-                        for k in 0..6 {
-                            line += &format!(" {}={:.3}/{:.2}", names[k], cover[k] as f64 / reps as f64, width[k] / reps as f64);
-                        }
-                        println!("{line}");
-                    }
-                }
+    fn the_hanley_mcneil_example_by_hand() {
+        let (abnormal, normal) = hanley_mcneil();
+        // By hand: the abnormal images of rating k beat the normal ones rated below k and
+        // tie with those rated k: 3 * 16.5 + 2 * 36 + 2 * 42 + 11 * 50.5 + 33 * 57 = 2642 of
+        // 51 * 58 = 2958 pairs, 0.8932 (Hanley and McNeil's area, 0.893).
+        let interval =
+            probability_of_improvement_interval(&abnormal, &normal, Pairing::Independent, 0.95)
+                .unwrap();
+        assert_eq!(interval.estimate, 2642.0 / 2958.0);
+        // The pooled ratings 1 to 5 occur 36, 8, 8, 22 and 35 times: the tie factor is
+        // 1 - (46620 + 504 + 504 + 10626 + 42840) / (109^3 - 109) = 1 - 101094 / 1294920.
+        let tf = tie_factor(&abnormal, &normal);
+        assert!((tf - (1.0 - 101_094.0 / 1_294_920.0)).abs() < 1e-15);
+        // At 1/2 the LAPH variance is the variance of the Wilcoxon-Mann-Whitney statistic with
+        // ties (Lehmann 1975, eq. 1.62): Var U = m n / 12 [(N + 1) - sum(t^3 - t) / (N (N - 1))],
+        // over (m n)^2. This is what makes the interval exclude 1/2 where the test rejects.
+        let (m, n, big_n) = (51.0, 58.0, 109.0);
+        let var_u = m * n / 12.0 * ((big_n + 1.0) - 101_094.0 / (big_n * (big_n - 1.0)));
+        let laph = laph_variance(0.5, m, n, tf);
+        assert!((laph / (var_u / (m * n * m * n)) - 1.0).abs() < 1e-12, "{laph}");
+        // The nonparametric variance from the 51 x 58 kernel matrix directly (not through
+        // sorted placements), and the interval by a scan of phi on a grid of 1e-6: the set
+        // where the corrected estimate is within z standard errors at phi.
+        let kernel = |a: f64, b: f64| match a.partial_cmp(&b).unwrap() {
+            std::cmp::Ordering::Greater => 1.0,
+            std::cmp::Ordering::Equal => 0.5,
+            std::cmp::Ordering::Less => 0.0,
+        };
+        let theta = interval.estimate;
+        let v10: Vec<f64> =
+            abnormal.iter().map(|&a| normal.iter().map(|&b| kernel(a, b)).sum::<f64>() / n).collect();
+        let v01: Vec<f64> =
+            normal.iter().map(|&b| abnormal.iter().map(|&a| kernel(a, b)).sum::<f64>() / m).collect();
+        let s10 = v10.iter().map(|v| (v - theta).powi(2)).sum::<f64>() / (m - 1.0);
+        let s01 = v01.iter().map(|v| (v - theta).powi(2)).sum::<f64>() / (n - 1.0);
+        let delong = s10 / m + s01 / n;
+        let from_ranks = rank_variance(&abnormal, &normal, theta, Pairing::Independent).unwrap();
+        assert!((from_ranks / delong - 1.0).abs() < 1e-12);
+        let c = 0.5 / (m * n);
+        let inside = |phi: f64| {
+            let sd = laph_variance(phi, m, n, tf)
+                .max(delong / (theta * (1.0 - theta)) * phi * (1.0 - phi))
+                .sqrt();
+            theta - c - phi <= Z95 * sd && phi - (theta + c) <= Z95 * sd
+        };
+        let grid: Vec<f64> = (1..1_000_000).map(|k| k as f64 * 1e-6).filter(|&p| inside(p)).collect();
+        let (low, high) = (grid[0], grid[grid.len() - 1]);
+        assert!((interval.low - low).abs() < 1.1e-6, "{interval:?} against {low}");
+        assert!((interval.high - high).abs() < 1.1e-6, "{interval:?} against {high}");
+        // The numbers, to four decimals: 0.8932 in [0.8155, 0.9397].
+        assert!((interval.low - 0.8155).abs() < 5e-5, "{interval:?}");
+        assert!((interval.high - 0.9397).abs() < 5e-5, "{interval:?}");
+    }
+
+    #[test]
+    fn one_run_each_by_hand() {
+        // x = [1], y = [0]: estimate 1, no ties, n* = 0, so the variance is phi (1 - phi) and
+        // the correction 1/2. The low end solves (1/2 - phi)^2 = z^2 phi (1 - phi):
+        // phi = (1 - z / sqrt(1 + z^2)) / 2 = 0.0546.
+        let interval =
+            probability_of_improvement_interval(&[1.0], &[0.0], Pairing::Paired, 0.95).unwrap();
+        let low = (1.0 - Z95 / (1.0 + Z95 * Z95).sqrt()) / 2.0;
+        assert_eq!((interval.estimate, interval.high), (1.0, 1.0));
+        assert!((interval.low - low).abs() < 1e-12, "{interval:?} against {low}");
+        assert!((low - 0.0546).abs() < 1e-4);
+    }
+
+    #[test]
+    fn the_interval_of_y_over_x_mirrors_that_of_x_over_y() {
+        let x = [3.0, 7.0, 7.0, 9.0, 0.0, 12.0, 7.0, 5.0];
+        let y = [1.0, 7.0, 2.0, 0.0, 0.0, 4.0, 6.0, 3.0];
+        for pairing in [Pairing::Independent, Pairing::Paired] {
+            for confidence in [0.5, 0.9, 0.95, 0.999] {
+                let a = probability_of_improvement_interval(&x, &y, pairing, confidence).unwrap();
+                let b = probability_of_improvement_interval(&y, &x, pairing, confidence).unwrap();
+                assert!((a.estimate - (1.0 - b.estimate)).abs() < 1e-15);
+                assert!((a.low - (1.0 - b.high)).abs() < 1e-12, "{a:?} {b:?}");
+                assert!((a.high - (1.0 - b.low)).abs() < 1e-12, "{a:?} {b:?}");
+                assert!(a.low < a.estimate && a.estimate < a.high);
             }
         }
+        // Nested in the level.
+        let narrow = probability_of_improvement_interval(&x, &y, Pairing::Paired, 0.8).unwrap();
+        let wide = probability_of_improvement_interval(&x, &y, Pairing::Paired, 0.99).unwrap();
+        assert!(wide.low < narrow.low && narrow.high < wide.high);
+    }
+
+    #[test]
+    fn the_interval_keeps_a_width_at_the_boundaries() {
+        // Every run of X beats every run of Y, or loses to it, or all runs tie.
+        let high = [30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0];
+        let low = [0.0; 10];
+        for pairing in [Pairing::Independent, Pairing::Paired] {
+            let win = probability_of_improvement_interval(&high, &low, pairing, 0.95).unwrap();
+            assert_eq!((win.estimate, win.high), (1.0, 1.0));
+            assert!(win.low > 0.5 && win.low < 0.95, "{win:?}");
+            let loss = probability_of_improvement_interval(&low, &high, pairing, 0.95).unwrap();
+            assert_eq!((loss.estimate, loss.low), (0.0, 0.0));
+            assert!((loss.high - (1.0 - win.low)).abs() < 1e-12);
+            let tie = probability_of_improvement_interval(&low, &low, pairing, 0.95).unwrap();
+            assert_eq!((tie.estimate, tie.low, tie.high), (0.5, 0.0, 1.0));
+        }
+    }
+
+    #[test]
+    fn the_pairing_moves_the_interval_with_the_correlation_of_the_pairs() {
+        // Run i of X is good where run i of Y is bad: the pairs' placements move together
+        // (x_i beats much of Y while y_i loses to much of X), so the U statistic varies more
+        // than for independent samples, and the paired interval is the wider.
+        let x: Vec<f64> = (0..20).map(f64::from).collect();
+        let y: Vec<f64> = (0..20).map(|i| f64::from(19 - i) - 3.0).collect();
+        let independent =
+            probability_of_improvement_interval(&x, &y, Pairing::Independent, 0.95).unwrap();
+        let paired = probability_of_improvement_interval(&x, &y, Pairing::Paired, 0.95).unwrap();
+        assert_eq!(independent.estimate, paired.estimate);
+        assert!(paired.low < independent.low - 0.02, "{paired:?} {independent:?}");
+        assert!(paired.high > independent.high + 0.02, "{paired:?} {independent:?}");
+        // Run i of X is run i of Y plus 3: a positive correlation, the paired interval is
+        // within the independent one (narrower at the top here, where the nonparametric
+        // variance is the larger), and never narrower than the model's (LAPH) interval,
+        // which ignores the pairing.
+        let same: Vec<f64> = x.iter().map(|v| v - 3.0).collect();
+        let positive = probability_of_improvement_interval(&x, &same, Pairing::Paired, 0.95).unwrap();
+        let apart =
+            probability_of_improvement_interval(&x, &same, Pairing::Independent, 0.95).unwrap();
+        assert!(apart.low <= positive.low && positive.high <= apart.high);
+        assert!(positive.high - positive.low < apart.high - apart.low - 0.003, "{positive:?} {apart:?}");
+        let tf = tie_factor(&x, &same);
+        let model = score_interval(positive.estimate, 0.5 / 400.0, Z95, |phi| {
+            laph_variance(phi, 20.0, 20.0, tf)
+        });
+        assert!(positive.low <= model.low + 1e-12 && model.high <= positive.high + 1e-12);
+    }
+
+    #[test]
+    fn bad_comparisons_are_refused() {
+        let ok = [1.0, 2.0];
+        let check = |x: &[f64], y: &[f64], pairing, confidence| {
+            probability_of_improvement_interval(x, y, pairing, confidence)
+        };
+        assert_eq!(
+            check(&[], &ok, Pairing::Independent, 0.95),
+            Err(StatisticsError::EmptySample { sample: Sample::X })
+        );
+        assert_eq!(
+            check(&ok, &[], Pairing::Paired, 0.95),
+            Err(StatisticsError::EmptySample { sample: Sample::Y })
+        );
+        assert!(matches!(
+            check(&ok, &[0.0, f64::INFINITY], Pairing::Independent, 0.95),
+            Err(StatisticsError::NonFiniteSample { sample: Sample::Y, index: 1, .. })
+        ));
+        assert!(matches!(
+            check(&[f64::NAN], &ok, Pairing::Independent, 0.95),
+            Err(StatisticsError::NonFiniteSample { sample: Sample::X, index: 0, .. })
+        ));
+        assert_eq!(
+            check(&ok, &[1.0, 2.0, 3.0], Pairing::Paired, 0.95),
+            Err(StatisticsError::PairedLengths { x: 2, y: 3 })
+        );
+        assert!(check(&ok, &[1.0, 2.0, 3.0], Pairing::Independent, 0.95).is_ok());
+        for confidence in [0.0, 1.0, -0.5, 1.5, f64::NAN] {
+            assert!(matches!(
+                check(&ok, &ok, Pairing::Independent, confidence),
+                Err(StatisticsError::InvalidConfidence { .. })
+            ));
+        }
+        // The largest level below 1 has a finite quantile (8.2): a wide interval, not NaN.
+        let almost = check(&[2.0, 3.0], &[0.0, 1.0], Pairing::Paired, 1.0 - f64::EPSILON / 2.0);
+        let almost = almost.unwrap();
+        assert!(almost.low > 0.0 && almost.low < 0.05 && almost.high == 1.0, "{almost:?}");
     }
 }
