@@ -1272,9 +1272,11 @@ mod coverage {
     /// families, P in {0.5, 0.65, 0.8, 0.95}, 10, 20 and 40 runs, independent seeds and
     /// half the seeds shared) for both pairings. The tolerance, 0.01 under the nominal
     /// 0.95, is three Monte Carlo standard errors (0.0034); the seeds are fixed, so the
-    /// numbers are too. Measured (docs/interval.md has every cell): with
-    /// [`Pairing::Paired`] from 0.949 (family B, 40 runs, P = 0.5, independent) to 0.993,
-    /// with [`Pairing::Independent`] from 0.949 to 0.993; FILL.
+    /// numbers are too. Measured (docs/interval.md has every cell and the percentile
+    /// bootstrap's coverage beside it, 0.631 in its worst cell): with [`Pairing::Paired`]
+    /// from 0.952 (family B, 40 runs, independent seeds, P = 0.5) to 0.995, with
+    /// [`Pairing::Independent`] from 0.953 (family B, 20 runs, independent, P = 0.5) to
+    /// 0.996; at ten runs and P = 0.95, 0.965 to 0.980.
     #[test]
     fn the_interval_covers_p_on_tied_run_scores() {
         let started = std::time::Instant::now();
@@ -1286,8 +1288,11 @@ mod coverage {
                 "family {} n = {} shared {} P = {}",
                 families()[cell.family].name, cell.runs, cell.shared, cell.target
             );
+            let bias = mean_estimate - cell.truth;
             for (pairing, (coverage, width)) in ["paired", "independent"].iter().zip(&results) {
-                println!("{name}: {pairing} coverage {coverage:.4}, mean width {width:.3}");
+                println!(
+                    "{name}: {pairing} coverage {coverage:.4}, mean width {width:.3}, bias {bias:+.4}"
+                );
                 assert!(*coverage >= 0.94, "{name}, {pairing}: coverage {coverage}");
                 if *coverage < worst.0 {
                     worst = (*coverage, format!("{name} {pairing}"));
