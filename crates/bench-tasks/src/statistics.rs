@@ -240,8 +240,8 @@ pub enum Pairing {
 ///   n_eff = P(1 - P) / variance at the estimate (Mee 1990), variance phi (1 - phi) / n_eff;
 ///   absent where the estimate is 0 or 1 or a sample has a single run.
 ///
-/// Neither alone covers 95 % on the tied, discrete scores of the experiments (0.930 and
-/// 0.877 in the worst cells of docs/interval.md); the larger of the two does (at least 0.94
+/// Neither alone covers 95 % on the tied, discrete scores of the experiments (0.932 and
+/// 0.602 in their worst cells of docs/interval.md); the larger of the two does (0.952 or more
 /// in every cell). Ties count one half (mid-ranks). If all the values are equal the interval
 /// is [0, 1]. With [`Pairing::Paired`] the estimate still compares every run of X with every
 /// run of Y (the same number as [`probability_of_improvement`]).
@@ -287,9 +287,7 @@ pub fn probability_of_improvement_interval(
         }
         _ => 0.0,
     };
-    let variance = |phi: f64| {
-        laph_variance(phi, n_x, n_y, ties).max(per_unit * phi * (1.0 - phi))
-    };
+    let variance = |phi: f64| laph_variance(phi, n_x, n_y, ties).max(per_unit * phi * (1.0 - phi));
     Ok(score_interval(estimate, 0.5 / (n_x * n_y), z, variance))
 }
 
@@ -365,7 +363,12 @@ fn rank_variance(x: &[f64], y: &[f64], estimate: f64, pairing: Pairing) -> Optio
     // The sample variance of values of mean `centre`, over their number.
     let spread = |values: &[f64], centre: f64| {
         let n = values.len() as f64;
-        values.iter().map(|v| (v - centre) * (v - centre)).sum::<f64>() / (n - 1.0) / n
+        values
+            .iter()
+            .map(|v| (v - centre) * (v - centre))
+            .sum::<f64>()
+            / (n - 1.0)
+            / n
     };
     match pairing {
         Pairing::Independent if x.len() >= 2 && y.len() >= 2 => {
@@ -933,7 +936,10 @@ mod tests {
         let (m, n, big_n) = (51.0, 58.0, 109.0);
         let var_u = m * n / 12.0 * ((big_n + 1.0) - 101_094.0 / (big_n * (big_n - 1.0)));
         let laph = laph_variance(0.5, m, n, tf);
-        assert!((laph / (var_u / (m * n * m * n)) - 1.0).abs() < 1e-12, "{laph}");
+        assert!(
+            (laph / (var_u / (m * n * m * n)) - 1.0).abs() < 1e-12,
+            "{laph}"
+        );
         // The nonparametric variance from the 51 x 58 kernel matrix directly (not through
         // sorted placements), and the interval by a scan of phi on a grid of 1e-6: the set
         // where the corrected estimate is within z standard errors at phi.
@@ -943,10 +949,14 @@ mod tests {
             std::cmp::Ordering::Less => 0.0,
         };
         let theta = interval.estimate;
-        let v10: Vec<f64> =
-            abnormal.iter().map(|&a| normal.iter().map(|&b| kernel(a, b)).sum::<f64>() / n).collect();
-        let v01: Vec<f64> =
-            normal.iter().map(|&b| abnormal.iter().map(|&a| kernel(a, b)).sum::<f64>() / m).collect();
+        let v10: Vec<f64> = abnormal
+            .iter()
+            .map(|&a| normal.iter().map(|&b| kernel(a, b)).sum::<f64>() / n)
+            .collect();
+        let v01: Vec<f64> = normal
+            .iter()
+            .map(|&b| abnormal.iter().map(|&a| kernel(a, b)).sum::<f64>() / m)
+            .collect();
         let s10 = v10.iter().map(|v| (v - theta).powi(2)).sum::<f64>() / (m - 1.0);
         let s01 = v01.iter().map(|v| (v - theta).powi(2)).sum::<f64>() / (n - 1.0);
         let delong = s10 / m + s01 / n;
@@ -959,10 +969,19 @@ mod tests {
                 .sqrt();
             theta - c - phi <= Z95 * sd && phi - (theta + c) <= Z95 * sd
         };
-        let grid: Vec<f64> = (1..1_000_000).map(|k| k as f64 * 1e-6).filter(|&p| inside(p)).collect();
+        let grid: Vec<f64> = (1..1_000_000)
+            .map(|k| k as f64 * 1e-6)
+            .filter(|&p| inside(p))
+            .collect();
         let (low, high) = (grid[0], grid[grid.len() - 1]);
-        assert!((interval.low - low).abs() < 1.1e-6, "{interval:?} against {low}");
-        assert!((interval.high - high).abs() < 1.1e-6, "{interval:?} against {high}");
+        assert!(
+            (interval.low - low).abs() < 1.1e-6,
+            "{interval:?} against {low}"
+        );
+        assert!(
+            (interval.high - high).abs() < 1.1e-6,
+            "{interval:?} against {high}"
+        );
         // The numbers, to four decimals: 0.8932 in [0.8155, 0.9397].
         assert!((interval.low - 0.8155).abs() < 5e-5, "{interval:?}");
         assert!((interval.high - 0.9397).abs() < 5e-5, "{interval:?}");
@@ -977,7 +996,10 @@ mod tests {
             probability_of_improvement_interval(&[1.0], &[0.0], Pairing::Paired, 0.95).unwrap();
         let low = (1.0 - Z95 / (1.0 + Z95 * Z95).sqrt()) / 2.0;
         assert_eq!((interval.estimate, interval.high), (1.0, 1.0));
-        assert!((interval.low - low).abs() < 1e-12, "{interval:?} against {low}");
+        assert!(
+            (interval.low - low).abs() < 1e-12,
+            "{interval:?} against {low}"
+        );
         assert!((low - 0.0546).abs() < 1e-4);
     }
 
@@ -1004,7 +1026,9 @@ mod tests {
     #[test]
     fn the_interval_keeps_a_width_at_the_boundaries() {
         // Every run of X beats every run of Y, or loses to it, or all runs tie.
-        let high = [30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0];
+        let high = [
+            30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0,
+        ];
         let low = [0.0; 10];
         for pairing in [Pairing::Independent, Pairing::Paired] {
             let win = probability_of_improvement_interval(&high, &low, pairing, 0.95).unwrap();
@@ -1029,18 +1053,28 @@ mod tests {
             probability_of_improvement_interval(&x, &y, Pairing::Independent, 0.95).unwrap();
         let paired = probability_of_improvement_interval(&x, &y, Pairing::Paired, 0.95).unwrap();
         assert_eq!(independent.estimate, paired.estimate);
-        assert!(paired.low < independent.low - 0.02, "{paired:?} {independent:?}");
-        assert!(paired.high > independent.high + 0.02, "{paired:?} {independent:?}");
+        assert!(
+            paired.low < independent.low - 0.02,
+            "{paired:?} {independent:?}"
+        );
+        assert!(
+            paired.high > independent.high + 0.02,
+            "{paired:?} {independent:?}"
+        );
         // Run i of X is run i of Y plus 3: a positive correlation, the paired interval is
         // within the independent one (narrower at the top here, where the nonparametric
         // variance is the larger), and never narrower than the model's (LAPH) interval,
         // which ignores the pairing.
         let same: Vec<f64> = x.iter().map(|v| v - 3.0).collect();
-        let positive = probability_of_improvement_interval(&x, &same, Pairing::Paired, 0.95).unwrap();
+        let positive =
+            probability_of_improvement_interval(&x, &same, Pairing::Paired, 0.95).unwrap();
         let apart =
             probability_of_improvement_interval(&x, &same, Pairing::Independent, 0.95).unwrap();
         assert!(apart.low <= positive.low && positive.high <= apart.high);
-        assert!(positive.high - positive.low < apart.high - apart.low - 0.003, "{positive:?} {apart:?}");
+        assert!(
+            positive.high - positive.low < apart.high - apart.low - 0.003,
+            "{positive:?} {apart:?}"
+        );
         let tf = tie_factor(&x, &same);
         let model = score_interval(positive.estimate, 0.5 / 400.0, Z95, |phi| {
             laph_variance(phi, 20.0, 20.0, tf)
@@ -1064,11 +1098,19 @@ mod tests {
         );
         assert!(matches!(
             check(&ok, &[0.0, f64::INFINITY], Pairing::Independent, 0.95),
-            Err(StatisticsError::NonFiniteSample { sample: Sample::Y, index: 1, .. })
+            Err(StatisticsError::NonFiniteSample {
+                sample: Sample::Y,
+                index: 1,
+                ..
+            })
         ));
         assert!(matches!(
             check(&[f64::NAN], &ok, Pairing::Independent, 0.95),
-            Err(StatisticsError::NonFiniteSample { sample: Sample::X, index: 0, .. })
+            Err(StatisticsError::NonFiniteSample {
+                sample: Sample::X,
+                index: 0,
+                ..
+            })
         ));
         assert_eq!(
             check(&ok, &[1.0, 2.0, 3.0], Pairing::Paired, 0.95),
@@ -1082,9 +1124,17 @@ mod tests {
             ));
         }
         // The largest level below 1 has a finite quantile (8.2): a wide interval, not NaN.
-        let almost = check(&[2.0, 3.0], &[0.0, 1.0], Pairing::Paired, 1.0 - f64::EPSILON / 2.0);
+        let almost = check(
+            &[2.0, 3.0],
+            &[0.0, 1.0],
+            Pairing::Paired,
+            1.0 - f64::EPSILON / 2.0,
+        );
         let almost = almost.unwrap();
-        assert!(almost.low > 0.0 && almost.low < 0.05 && almost.high == 1.0, "{almost:?}");
+        assert!(
+            almost.low > 0.0 && almost.low < 0.05 && almost.high == 1.0,
+            "{almost:?}"
+        );
     }
 }
 
@@ -1119,8 +1169,9 @@ mod coverage {
         /// The probabilities of the scores 0 ..= 2E + 1.
         fn pmf(&self) -> Vec<f64> {
             let first_pass = |mean: f64| {
-                let weights: Vec<f64> =
-                    (0..EPISODES).map(|k| (1.0 - 1.0 / mean).powi(k as i32)).collect();
+                let weights: Vec<f64> = (0..EPISODES)
+                    .map(|k| (1.0 - 1.0 / mean).powi(k as i32))
+                    .collect();
                 let total: f64 = weights.iter().sum();
                 weights.into_iter().map(move |w| w / total)
             };
@@ -1166,14 +1217,34 @@ mod coverage {
             // Y rarely succeeds; X's failures are Y's, its successes pass earlier.
             Family {
                 name: "A",
-                y: Method { success: 0.1, no_pass: 0.4, mean_success: 30.0, mean_failure: 40.0 },
-                x: |s| Method { success: s, no_pass: 0.4, mean_success: 20.0, mean_failure: 40.0 },
+                y: Method {
+                    success: 0.1,
+                    no_pass: 0.4,
+                    mean_success: 30.0,
+                    mean_failure: 40.0,
+                },
+                x: |s| Method {
+                    success: s,
+                    no_pass: 0.4,
+                    mean_success: 20.0,
+                    mean_failure: 40.0,
+                },
             },
             // X's failures mostly never pass (a large tie at 0); its successes pass early.
             Family {
                 name: "B",
-                y: Method { success: 0.2, no_pass: 0.3, mean_success: 40.0, mean_failure: 30.0 },
-                x: |s| Method { success: s, no_pass: 0.6, mean_success: 10.0, mean_failure: 60.0 },
+                y: Method {
+                    success: 0.2,
+                    no_pass: 0.3,
+                    mean_success: 40.0,
+                    mean_failure: 30.0,
+                },
+                x: |s| Method {
+                    success: s,
+                    no_pass: 0.6,
+                    mean_success: 10.0,
+                    mean_failure: 60.0,
+                },
             },
         ]
     }
@@ -1254,12 +1325,17 @@ mod coverage {
             estimates += improvement(&[&x], &[&y]);
             for (k, method) in methods.iter_mut().enumerate() {
                 let interval = method(&x, &y);
-                covered[k] += usize::from(interval.low <= cell.truth && cell.truth <= interval.high);
+                covered[k] +=
+                    usize::from(interval.low <= cell.truth && cell.truth <= interval.high);
                 width[k] += interval.high - interval.low;
             }
         }
         let r = REPLICATES as f64;
-        let results = covered.iter().zip(&width).map(|(&c, &w)| (c as f64 / r, w / r)).collect();
+        let results = covered
+            .iter()
+            .zip(&width)
+            .map(|(&c, &w)| (c as f64 / r, w / r))
+            .collect();
         (results, estimates / r)
     }
 
@@ -1282,11 +1358,16 @@ mod coverage {
         let started = std::time::Instant::now();
         let mut worst = (1.0f64, String::new());
         for (index, cell) in cells().iter().enumerate() {
-            let (mut paired, mut independent) = (chosen(Pairing::Paired), chosen(Pairing::Independent));
-            let (results, mean_estimate) = simulate(cell, index, &mut [&mut paired, &mut independent]);
+            let (mut paired, mut independent) =
+                (chosen(Pairing::Paired), chosen(Pairing::Independent));
+            let (results, mean_estimate) =
+                simulate(cell, index, &mut [&mut paired, &mut independent]);
             let name = format!(
                 "family {} n = {} shared {} P = {}",
-                families()[cell.family].name, cell.runs, cell.shared, cell.target
+                families()[cell.family].name,
+                cell.runs,
+                cell.shared,
+                cell.target
             );
             let bias = mean_estimate - cell.truth;
             for (pairing, (coverage, width)) in ["paired", "independent"].iter().zip(&results) {
@@ -1303,7 +1384,10 @@ mod coverage {
             // (its standard deviation is below 0.16 at ten runs).
             if cell.shared == 0.0 {
                 let se = 0.16 / (cell.runs as f64 / 10.0).sqrt() / (REPLICATES as f64).sqrt();
-                assert!((mean_estimate - cell.truth).abs() < 4.0 * se, "{name}: {mean_estimate}");
+                assert!(
+                    (mean_estimate - cell.truth).abs() < 4.0 * se,
+                    "{name}: {mean_estimate}"
+                );
             }
         }
         println!("worst: {worst:?}, in {:?}", started.elapsed());
@@ -1318,39 +1402,60 @@ mod coverage {
     #[ignore = "ten minutes: the bootstrap's table for docs/interval.md"]
     fn coverage_table_against_the_percentile_bootstrap() {
         let bootstrap = Bootstrap::new(2000, 0.95).unwrap();
-        println!("| family | runs | seeds | P | chosen, paired | chosen, independent | Fay-Malinovsky alone | rank variance alone | percentile bootstrap |");
+        println!(
+            "| family | runs | seeds | P | chosen, paired | chosen, independent | Fay-Malinovsky alone | rank variance alone | percentile bootstrap |"
+        );
         println!("|---|---|---|---|---|---|---|---|---|");
         for (index, cell) in cells().iter().enumerate() {
-            let (mut paired, mut independent) = (chosen(Pairing::Paired), chosen(Pairing::Independent));
+            let (mut paired, mut independent) =
+                (chosen(Pairing::Paired), chosen(Pairing::Independent));
             let mut model = |x: &[f64], y: &[f64]| {
                 let (n_x, n_y) = (x.len() as f64, y.len() as f64);
                 let tf = tie_factor(x, y);
                 let estimate = improvement(&[x], &[y]);
-                score_interval(estimate, 0.5 / (n_x * n_y), Z95, |phi| laph_variance(phi, n_x, n_y, tf))
+                score_interval(estimate, 0.5 / (n_x * n_y), Z95, |phi| {
+                    laph_variance(phi, n_x, n_y, tf)
+                })
             };
             let mut ranks = |x: &[f64], y: &[f64]| {
                 let (n_x, n_y) = (x.len() as f64, y.len() as f64);
                 let estimate = improvement(&[x], &[y]);
                 let per_unit = match rank_variance(x, y, estimate, Pairing::Paired) {
-                    Some(v) if estimate > 0.0 && estimate < 1.0 => v / (estimate * (1.0 - estimate)),
+                    Some(v) if estimate > 0.0 && estimate < 1.0 => {
+                        v / (estimate * (1.0 - estimate))
+                    }
                     _ => 0.0,
                 };
-                score_interval(estimate, 0.5 / (n_x * n_y), Z95, |phi| per_unit * phi * (1.0 - phi))
+                score_interval(estimate, 0.5 / (n_x * n_y), Z95, |phi| {
+                    per_unit * phi * (1.0 - phi)
+                })
             };
             let mut rng = ChaCha8Rng::seed_from_u64(30_250_000 + index as u64);
             let mut percentile = |x: &[f64], y: &[f64]| {
-                bootstrap.probability_of_improvement(&[x], &[y], &mut rng).unwrap()
+                bootstrap
+                    .probability_of_improvement(&[x], &[y], &mut rng)
+                    .unwrap()
             };
             let (results, _) = simulate(
                 cell,
                 index,
-                &mut [&mut paired, &mut independent, &mut model, &mut ranks, &mut percentile],
+                &mut [
+                    &mut paired,
+                    &mut independent,
+                    &mut model,
+                    &mut ranks,
+                    &mut percentile,
+                ],
             );
             let mut line = format!(
                 "| {} | {} | {} | {} |",
                 families()[cell.family].name,
                 cell.runs,
-                if cell.shared > 0.0 { "half shared" } else { "independent" },
+                if cell.shared > 0.0 {
+                    "half shared"
+                } else {
+                    "independent"
+                },
                 cell.target
             );
             for (coverage, width) in results {
