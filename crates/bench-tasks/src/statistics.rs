@@ -445,7 +445,9 @@ fn score_interval(
 }
 
 /// The standard normal quantile function, by Wichura's (1988) algorithm AS 241 (PPND16,
-/// relative error about 1e-16; R's `qnorm`). `p` in (0, 1).
+/// relative error about 1e-16; R's `qnorm`). `p` in (0, 1). The coefficients are written as
+/// Wichura printed them (20 significant digits), so that they can be checked against the paper.
+#[allow(clippy::excessive_precision)]
 fn normal_quantile(p: f64) -> f64 {
     fn ratio(numerator: &[f64; 8], denominator: &[f64; 8], r: f64) -> f64 {
         let horner = |c: &[f64; 8]| c.iter().rev().fold(0.0, |acc, &c| acc * r + c);
@@ -1302,12 +1304,15 @@ mod coverage {
         cells
     }
 
+    /// An interval of P from the runs of X and of Y.
+    type IntervalMethod<'a> = dyn FnMut(&[f64], &[f64]) -> Interval + 'a;
+
     /// Coverage and mean width of each interval method over the cell's replicates, and the
     /// mean estimate. The data of replicate r are the same for every caller.
     fn simulate(
         cell: &Cell,
         index: usize,
-        methods: &mut [&mut dyn FnMut(&[f64], &[f64]) -> Interval],
+        methods: &mut [&mut IntervalMethod],
     ) -> (Vec<(f64, f64)>, f64) {
         let mut rng = ChaCha8Rng::seed_from_u64(20_250_000 + index as u64);
         let (mut x, mut y) = (vec![0.0; cell.runs], vec![0.0; cell.runs]);
