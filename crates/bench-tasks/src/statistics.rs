@@ -1,7 +1,10 @@
 //! The statistics of the comparisons: Wilson score intervals for success rates, a stratified
 //! percentile bootstrap of the mean and of the interquartile mean, and the probability of
 //! improvement P(X > Y) with its bootstrap interval (the quantities of rliable: Agarwal et
-//! al. 2021, "Deep reinforcement learning at the edge of the statistical precipice").
+//! al. 2021, "Deep reinforcement learning at the edge of the statistical precipice"), and a
+//! score-type interval of P from the ranks alone, for independent or seed-paired runs, which
+//! keeps its 95 % coverage on tied run scores where the percentile bootstrap does not
+//! ([`probability_of_improvement_interval`], `docs/interval.md`).
 //!
 //! A *stratum* is a group of runs that are exchangeable among themselves (the runs of one
 //! method on one task): the bootstrap resamples runs within each stratum, with replacement,
