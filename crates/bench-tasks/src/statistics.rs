@@ -114,6 +114,17 @@ pub enum StatisticsError {
         /// The value.
         value: f64,
     },
+    /// A verdict rule out of range: alpha in (0, 1/2) and a margin around 1/2 inside (0, 1)
+    /// are needed.
+    #[error("the verdict rule needs alpha in (0, 1/2) and low < 1/2 < high inside (0, 1); got alpha {alpha}, margin [{low}, {high}]")]
+    InvalidVerdictRule {
+        /// The family-wise error rate given.
+        alpha: f64,
+        /// The margin's low end.
+        low: f64,
+        /// The margin's high end.
+        high: f64,
+    },
     /// Paired samples of different lengths: run i of X has no partner in Y, or the reverse.
     #[error("paired samples need as many runs of X ({x}) as of Y ({y})")]
     PairedLengths {

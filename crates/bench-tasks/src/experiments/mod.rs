@@ -22,6 +22,9 @@ pub mod record;
 mod runner;
 pub mod scoring;
 mod settings;
+#[cfg(feature = "serde")]
+pub mod table;
+pub mod verdict;
 
 pub use catalogue::{
     Claim, Entry, Experiment, FigureRun, HEADLINE_RUNS, Method, PAPER_RUNS, PaperResult,

@@ -1,20 +1,23 @@
 //! What counts as a successful run, and the other pure parts of the experiment protocol:
 //! how runs are scored, compared, summarised and tuned. The command line reads run files,
 //! draws figures and writes tables; every number it prints about a set of runs comes from
-//! here.
+//! here, from the per-run table ([`table`](super::table)) and from the verdict rule
+//! ([`verdict`](super::verdict)).
 //!
 //! - **Success** is the paper's test (section 4): after learning, the final policy passes the
 //!   course [`passes_for_success`](super::MethodSettings::passes_for_success) times (two)
 //!   without a wall contact, within the test's step limit. [`success`] is that rule;
 //!   [`run`](super::run) applies it and records the verdict in
-//!   [`RunOutcome::success`], which everything above reads. It is defined nowhere else.
-//! - **The runaway guard** of the tuning is a refinement of success, not a second definition:
-//!   [`stable_success`] is a success whose leaf coefficients Theta (the flat policy's theta)
-//!   stayed within [`THETA_BOUND`] in every episode. Only the tuning's ranking uses it.
+//!   [`RunOutcome::success`], which everything above reads: the runner, the tuning's
+//!   ranking, the claims and the summaries. It is defined nowhere else.
+//! - **The |Theta| bound** is a second reading, not a second definition: [`stable_success`]
+//!   is a success whose leaf coefficients Theta (the flat policy's theta) stayed within
+//!   [`THETA_BOUND`] in every episode. It is reported beside the first reading (the per-run
+//!   table's `bounded` column, Table 4 under both readings); no ranking or verdict uses it.
 //! - **The per-run order** of the comparisons ([`RunResult::score`]): a successful run beats a
 //!   failed one; between two of the same verdict the earlier first pass is better. The
-//!   verdict on a claim "X is better than Y" reads the bootstrap interval of P(X better
-//!   than Y) on that order ([`Verdict::of`]).
+//!   tuning's ranking is the same order over a candidate's runs: more successes first, then
+//!   the earlier mean first pass.
 //! - **Summaries** of one method's runs: in plain numbers ([`Summary`]: successes, the first
 //!   pass's mean, spread and range, the final reward per step) and with 95 % intervals
 //!   ([`IntervalSummary`]: Wilson for the success rate, the bootstrap for the first pass).
@@ -27,9 +30,8 @@
 //! from files.
 //!
 //! ```
-//! use bench_tasks::experiments::scoring::{RunResult, Verdict, success};
+//! use bench_tasks::experiments::scoring::{RunResult, success};
 //! use bench_tasks::learning::Evaluation;
-//! use bench_tasks::statistics::Interval;
 //!
 //! // Two passes and no contact: a success; a contact fails the test whatever the passes.
 //! assert!(success(&Evaluation { passes: 2, contact: false, steps: 9000 }, 2));
@@ -38,8 +40,6 @@
 //! let late = RunResult { success: true, first_pass: Some(90) };
 //! let early = RunResult { success: false, first_pass: Some(3) };
 //! assert!(late.score(100) > early.score(100));
-//! let above = Interval { estimate: 0.8, low: 0.6, high: 0.9 };
-//! assert_eq!(Verdict::of(&above), Verdict::Reproduced);
 //! ```
 
 use std::cmp::Ordering;
@@ -59,7 +59,7 @@ pub fn success(evaluation: &Evaluation, passes_for_success: usize) -> bool {
 }
 
 /// The largest |Theta| a run may reach (in any episode) and still be a
-/// [`stable_success`].
+/// [`stable_success`] (the second reading of success).
 pub const THETA_BOUND: f64 = 1e3;
 
 /// The largest leaf coefficient |Theta_i| of a run over all its episodes
@@ -87,11 +87,11 @@ pub fn within_theta_bound(largest: Option<f64>) -> bool {
     largest.is_none_or(|m| m <= THETA_BOUND)
 }
 
-/// The tuning's refinement of [`success`]: the run succeeded (its recorded
+/// The second reading of [`success`]: the run succeeded (its recorded
 /// [`RunOutcome::success`]) and its leaf coefficients stayed within [`THETA_BOUND`] in every
-/// episode. A policy whose coefficients ran away has saturated: it may pass the test, but the
-/// constants that produced it are not the ones a tuning should choose. Every stable success
-/// is a success; the tables and claims count successes.
+/// episode. A policy whose coefficients ran away has saturated: it may pass the test while
+/// its coefficients keep growing. Every stable success is a success; reported beside the
+/// successes, never ranked or judged on.
 pub fn stable_success(policy: PolicyForm, outcome: &RunOutcome) -> bool {
     outcome.success && within_theta_bound(max_leaf_coefficient(policy, outcome))
 }
@@ -243,69 +243,6 @@ pub fn run_results<R: AsRef<RunOutcome>>(runs: &[R]) -> (Vec<RunResult>, usize) 
         .unwrap_or(0);
     let results = runs.iter().map(|r| RunResult::of(r.as_ref())).collect();
     (results, episodes)
-}
-
-/// What the interval of P(X better than Y) says about a claim "X is better than Y".
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
-pub enum Verdict {
-    /// P(X better than Y) is above 1/2 with 95 % confidence.
-    Reproduced,
-    /// The interval contains 1/2.
-    NotReproduced,
-    /// P(X better than Y) is below 1/2 with 95 % confidence.
-    Reversed,
-    /// A method has no runs.
-    NoData,
-}
-
-impl Verdict {
-    /// The verdict of the interval of P(X better than Y): reproduced when its low end is
-    /// above 1/2, reversed when its high end is below, otherwise not reproduced (an end at
-    /// exactly 1/2 is inside).
-    pub fn of(interval: &Interval) -> Verdict {
-        if interval.low > 0.5 {
-            Verdict::Reproduced
-        } else if interval.high < 0.5 {
-            Verdict::Reversed
-        } else {
-            Verdict::NotReproduced
-        }
-    }
-
-    /// In words.
-    pub fn name(self) -> &'static str {
-        match self {
-            Verdict::Reproduced => "reproduced",
-            Verdict::NotReproduced => "not reproduced",
-            Verdict::Reversed => "reversed",
-            Verdict::NoData => "no data",
-        }
-    }
-}
-
-/// P(X better than Y) of a random run of `xs` over a random run of `ys` on the per-run order
-/// ([`RunResult::score`] with `episodes`), with its bootstrap interval, and the verdict it
-/// gives; no interval and [`Verdict::NoData`] when either has no runs.
-pub fn compare_runs<R: Rng + ?Sized>(
-    xs: &[RunResult],
-    ys: &[RunResult],
-    episodes: usize,
-    bootstrap: &Bootstrap,
-    rng: &mut R,
-) -> Result<(Option<Interval>, Verdict), StatisticsError> {
-    if xs.is_empty() || ys.is_empty() {
-        return Ok((None, Verdict::NoData));
-    }
-    let sx: Vec<f64> = xs.iter().map(|r| r.score(episodes)).collect();
-    let sy: Vec<f64> = ys.iter().map(|r| r.score(episodes)).collect();
-    let interval = bootstrap.probability_of_improvement(&[&sx], &[&sy], rng)?;
-    debug_assert_eq!(
-        interval.estimate,
-        crate::statistics::probability_of_improvement(&[&sx], &[&sy])?
-    );
-    Ok((Some(interval), Verdict::of(&interval)))
 }
 
 /// One method's runs with 95 % intervals: the success rate with its Wilson interval, the
@@ -512,10 +449,11 @@ impl Halving {
 pub struct TrainingScore {
     /// Training runs.
     pub runs: usize,
-    /// Stable successes ([`stable_success`]): successful runs whose coefficients stayed
-    /// within [`THETA_BOUND`].
+    /// Successful runs ([`RunOutcome::success`], the paper's test).
     pub successes: usize,
-    /// Runs whose coefficients exceeded [`THETA_BOUND`] (counted unsuccessful).
+    /// Of them, the stable successes ([`stable_success`]): reported, not ranked on.
+    pub stable_successes: usize,
+    /// Runs whose coefficients exceeded [`THETA_BOUND`] (reported, not ranked on).
     pub runaway: usize,
     /// The largest |Theta| (tree) or |theta| (flat 32) over every run and episode; `None`
     /// for the 4-parameter policy, which has no leaf coefficients.
@@ -547,7 +485,8 @@ impl TrainingScore {
             .collect();
         TrainingScore {
             runs: runs.len(),
-            successes: runs
+            successes: runs.iter().filter(|r| r.as_ref().success).count(),
+            stable_successes: runs
                 .iter()
                 .filter(|r| stable_success(policy, r.as_ref()))
                 .count(),
@@ -562,8 +501,8 @@ impl TrainingScore {
         }
     }
 
-    /// The ranking's order, best first: more stable successes, then an earlier mean first
-    /// pass, then (between candidates that never pass) the higher final reward.
+    /// The ranking's order, best first: more successes, then an earlier mean first pass,
+    /// then (between candidates that never pass) the higher final reward.
     pub fn best_first(&self, other: &TrainingScore) -> Ordering {
         other
             .successes
@@ -794,48 +733,6 @@ mod tests {
     }
 
     #[test]
-    fn the_verdict_reads_the_interval_against_one_half() {
-        let i = |low, high| Interval {
-            estimate: (low + high) / 2.0,
-            low,
-            high,
-        };
-        assert_eq!(Verdict::of(&i(0.51, 0.9)), Verdict::Reproduced);
-        assert_eq!(Verdict::of(&i(0.1, 0.49)), Verdict::Reversed);
-        assert_eq!(Verdict::of(&i(0.3, 0.7)), Verdict::NotReproduced);
-        // An end at exactly 1/2 is inside the interval.
-        assert_eq!(Verdict::of(&i(0.5, 0.9)), Verdict::NotReproduced);
-        assert_eq!(Verdict::of(&i(0.1, 0.5)), Verdict::NotReproduced);
-
-        let bootstrap = Bootstrap::new(500, 0.95).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let good: Vec<RunResult> = (0..10)
-            .map(|i| RunResult {
-                success: true,
-                first_pass: Some(i),
-            })
-            .collect();
-        let bad = vec![
-            RunResult {
-                success: false,
-                first_pass: None,
-            };
-            10
-        ];
-        // Every good run beats every bad one: P = 1 in every resample.
-        let (p, v) = compare_runs(&good, &bad, 100, &bootstrap, &mut rng).unwrap();
-        assert_eq!((p.unwrap().low, v), (1.0, Verdict::Reproduced));
-        let (p, v) = compare_runs(&bad, &good, 100, &bootstrap, &mut rng).unwrap();
-        assert_eq!((p.unwrap().high, v), (0.0, Verdict::Reversed));
-        let (p, v) = compare_runs(&good, &good, 100, &bootstrap, &mut rng).unwrap();
-        assert_eq!((p.unwrap().estimate, v), (0.5, Verdict::NotReproduced));
-        assert_eq!(
-            compare_runs(&good, &[], 100, &bootstrap, &mut rng).unwrap(),
-            (None, Verdict::NoData)
-        );
-    }
-
-    #[test]
     fn the_interval_summary_has_wilsons_rate_and_the_first_passes_bootstrap() {
         let bootstrap = Bootstrap::new(500, 0.95).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
@@ -970,6 +867,7 @@ mod tests {
         TrainingScore {
             runs: 4,
             successes,
+            stable_successes: successes,
             runaway: 0,
             max_theta: None,
             mean_first_pass,
@@ -1003,7 +901,7 @@ mod tests {
     }
 
     #[test]
-    fn a_training_score_counts_stable_successes_and_the_budget_for_no_pass() {
+    fn a_training_score_counts_successes_reports_the_stable_ones_and_the_budget_for_no_pass() {
         let small = vec![1.0; 32];
         let mut large = vec![1.0; 32];
         large[7] = -2.0 * THETA_BOUND;
@@ -1019,7 +917,11 @@ mod tests {
         runs[1].episodes[1].steps = 400;
         runs[1].episodes[1].total_reward = -1.0;
         let s = TrainingScore::of(PolicyForm::Flat32, &runs, 100);
-        assert_eq!((s.runs, s.successes, s.runaway), (4, 1, 1));
+        // Both successes count; the one whose coefficients ran away is not a stable one.
+        assert_eq!(
+            (s.runs, s.successes, s.stable_successes, s.runaway),
+            (4, 2, 1, 1)
+        );
         assert_eq!(s.max_theta, Some(2e3));
         assert_eq!(s.mean_first_pass, (3.0 + 5.0 + 7.0 + 100.0) / 4.0);
         assert_eq!(s.final_reward, (-0.01 - 0.0025) / 4.0);

@@ -1,0 +1,368 @@
+//! The per-run table: one row per run, the numbers every claim, summary and verdict is
+//! computed from, written as CSV beside them (`runs.csv`) so that a reader can recompute each
+//! number without the run files.
+//!
+//! A row holds a run's place (experiment, method, variant, study, run, seed), its verdict
+//! under both readings of success ([`RunRow::success`], the paper's test, the one
+//! definition; [`RunRow::bounded`], whether its leaf coefficients stayed within
+//! [`THETA_BOUND`], which the second reading adds), its first pass in episodes and in
+//! environment steps, its steps of learning and of the test, and the diagnostics a reader
+//! checks a verdict against (the largest |Theta|, the iterations whose step was held, the
+//! final reward per step).
+//!
+//! Environment steps to the first pass count every step of every learning episode up to and
+//! including the episode of the first pass: the pass happens within that episode, whose
+//! steps after the pass are counted too (a bound at most one episode high, the same for
+//! every method).
+//!
+//! ```
+//! use bench_tasks::experiments::table::{RunRow, read_csv, write_csv};
+//! use bench_tasks::experiments::{Experiment, Method};
+//!
+//! let row = RunRow {
+//!     experiment: Experiment::Table1,
+//!     method: Method::OffNac,
+//!     variant: String::new(),
+//!     study: String::new(),
+//!     run: 0,
+//!     seed: 7,
+//!     episodes: 500,
+//!     success: true,
+//!     first_pass: Some(12),
+//!     steps_to_first_pass: Some(31_000),
+//!     learning_steps: 400_000,
+//!     test_steps: 9_000,
+//!     max_abs_theta: 12.5,
+//!     bounded: true,
+//!     held_iterations: 0,
+//!     final_reward_per_step: Some(-1e-4),
+//! };
+//! let bytes = write_csv(std::slice::from_ref(&row))?;
+//! assert_eq!(read_csv(&bytes)?, vec![row]);
+//! # Ok::<(), bench_tasks::experiments::table::TableError>(())
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use super::record::RunRecord;
+use super::scoring::{
+    RunResult, THETA_BOUND, final_average_reward, max_leaf_coefficient, within_theta_bound,
+};
+use super::{Experiment, Method, MethodSettings, PolicyForm};
+
+/// The file name of a directory's per-run table.
+pub const RUNS_CSV: &str = "runs.csv";
+
+/// The columns, in order: the header of every per-run table.
+pub const COLUMNS: [&str; 16] = [
+    "experiment",
+    "method",
+    "variant",
+    "study",
+    "run",
+    "seed",
+    "episodes",
+    "success",
+    "first_pass",
+    "steps_to_first_pass",
+    "learning_steps",
+    "test_steps",
+    "max_abs_theta",
+    "bounded",
+    "held_iterations",
+    "final_reward_per_step",
+];
+
+/// Which reading of success a comparison uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reading {
+    /// The paper's test after learning ([`RunRow::success`]): the one definition.
+    Test,
+    /// The test, and |Theta| within [`THETA_BOUND`] in every episode ([`RunRow::bounded`]):
+    /// a second reading, reported beside the first for the tree, whose coefficients grow
+    /// without bound while its actions saturate.
+    Bounded,
+}
+
+impl Reading {
+    /// In words.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reading::Test => "the test",
+            Reading::Bounded => "the test and |Theta| <= 1e3",
+        }
+    }
+}
+
+/// One run of the per-run table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRow {
+    /// The experiment.
+    pub experiment: Experiment,
+    /// The method.
+    pub method: Method,
+    /// The variant label (empty for the catalogue's own settings).
+    pub variant: String,
+    /// The study directory when it is not the experiment's (empty otherwise).
+    pub study: String,
+    /// Run index i.
+    pub run: usize,
+    /// The run's seed.
+    pub seed: u64,
+    /// Learning episodes (the episode budget of the per-run score).
+    pub episodes: usize,
+    /// The paper's test after learning passed (the one definition of success).
+    pub success: bool,
+    /// The first learning episode with a pass (from 0), if any.
+    pub first_pass: Option<usize>,
+    /// Environment steps of the learning episodes up to and including the first pass's.
+    pub steps_to_first_pass: Option<u64>,
+    /// Environment steps of all the learning episodes.
+    pub learning_steps: u64,
+    /// Environment steps of the test after learning.
+    pub test_steps: usize,
+    /// The largest |Theta_i| over every episode: the leaf coefficients of the tree and of
+    /// the flat 32-parameter policy, the parameters themselves for the 4-parameter policy
+    /// (infinite if a parameter was not finite).
+    pub max_abs_theta: f64,
+    /// The leaf coefficients stayed within [`THETA_BOUND`] (always true for the 4-parameter
+    /// policy, which has no leaves).
+    pub bounded: bool,
+    /// Policy-improvement iterations whose step was held (the critic did not solve).
+    pub held_iterations: usize,
+    /// The mean reward per step over the last tenth of the episodes.
+    pub final_reward_per_step: Option<f64>,
+}
+
+impl RunRow {
+    /// The row of a run record.
+    pub fn of(record: &RunRecord) -> RunRow {
+        let outcome = &record.outcome;
+        let policy = record.id.settings.method.policy;
+        let leaves = max_leaf_coefficient(policy, outcome);
+        let max_abs_theta = leaves.unwrap_or_else(|| {
+            outcome
+                .episodes
+                .iter()
+                .flat_map(|e| e.theta.iter())
+                .map(|v| if v.is_finite() { v.abs() } else { f64::INFINITY })
+                .fold(0.0, f64::max)
+        });
+        let steps = |episodes: &[nac::EpisodeRecord]| episodes.iter().map(|e| e.steps as u64).sum();
+        RunRow {
+            experiment: record.id.experiment,
+            method: record.id.method,
+            variant: record.id.variant.clone().unwrap_or_default(),
+            study: record.id.study.clone().unwrap_or_default(),
+            run: record.id.run,
+            seed: record.id.seed,
+            episodes: record.id.settings.episodes,
+            success: outcome.success,
+            first_pass: outcome.first_pass,
+            steps_to_first_pass: outcome
+                .first_pass
+                .and_then(|f| outcome.episodes.get(..=f))
+                .map(steps),
+            learning_steps: steps(&outcome.episodes),
+            test_steps: outcome.evaluation.steps,
+            max_abs_theta,
+            bounded: within_theta_bound(leaves),
+            held_iterations: outcome.episodes.iter().map(|e| e.held_iterations()).sum(),
+            final_reward_per_step: final_average_reward(&outcome.episodes),
+        }
+    }
+
+    /// Success under `reading`.
+    pub fn succeeded(&self, reading: Reading) -> bool {
+        match reading {
+            Reading::Test => self.success,
+            Reading::Bounded => self.success && self.bounded,
+        }
+    }
+
+    /// The comparisons' view of the run under `reading`.
+    pub fn result(&self, reading: Reading) -> RunResult {
+        RunResult {
+            success: self.succeeded(reading),
+            first_pass: self.first_pass,
+        }
+    }
+
+    /// The per-run score under `reading` ([`RunResult::score`] with the run's episodes).
+    pub fn score(&self, reading: Reading) -> f64 {
+        self.result(reading).score(self.episodes)
+    }
+}
+
+/// What can go wrong with a per-run table.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    /// The CSV could not be written or read.
+    #[error("the per-run table: {0}")]
+    Csv(#[from] csv::Error),
+    /// The header is not [`COLUMNS`].
+    #[error("the per-run table's header is {found:?}, not the columns {expected:?}")]
+    Header {
+        /// The header found.
+        found: Vec<String>,
+        /// The columns expected.
+        expected: Vec<String>,
+    },
+    /// A row contradicts itself.
+    #[error("row {row} of the per-run table: {why}")]
+    Inconsistent {
+        /// The row (from 1, after the header).
+        row: usize,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+/// The rows as CSV, with the header [`COLUMNS`]; floats written in their shortest form that
+/// reads back to the same value.
+pub fn write_csv(rows: &[RunRow]) -> Result<Vec<u8>, TableError> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.write_record(COLUMNS)?;
+    for row in rows {
+        w.serialize(row)?;
+    }
+    w.flush().map_err(csv::Error::from)?;
+    w.into_inner()
+        .map_err(|e| TableError::Csv(csv::Error::from(e.into_error())))
+}
+
+/// Reads a per-run table written by [`write_csv`] (or by hand, with the same columns):
+/// refuses another header, a value that does not parse, a first pass beyond the episodes, a
+/// step count of the first pass beyond the learning steps and a first pass without its
+/// steps (or the reverse).
+pub fn read_csv(bytes: &[u8]) -> Result<Vec<RunRow>, TableError> {
+    let mut r = csv::ReaderBuilder::new().from_reader(bytes);
+    let header: Vec<String> = r.headers()?.iter().map(str::to_string).collect();
+    if header != COLUMNS {
+        return Err(TableError::Header {
+            found: header,
+            expected: COLUMNS.iter().map(|c| c.to_string()).collect(),
+        });
+    }
+    let mut rows = Vec::new();
+    for (i, row) in r.deserialize().enumerate() {
+        let row: RunRow = row?;
+        let bad = |why: String| TableError::Inconsistent { row: i + 1, why };
+        match (row.first_pass, row.steps_to_first_pass) {
+            (Some(f), _) if f >= row.episodes => {
+                return Err(bad(format!(
+                    "first pass in episode {f} of a run of {} episodes",
+                    row.episodes
+                )));
+            }
+            (Some(_), Some(s)) if s > row.learning_steps => {
+                return Err(bad(format!(
+                    "{s} steps to the first pass but {} steps of learning",
+                    row.learning_steps
+                )));
+            }
+            (Some(_), None) | (None, Some(_)) => {
+                return Err(bad(
+                    "a first pass needs its steps, and steps a first pass".to_string(),
+                ));
+            }
+            _ => {}
+        }
+        if row.max_abs_theta.is_nan() || row.max_abs_theta < 0.0 {
+            return Err(bad(format!("max |Theta| = {}", row.max_abs_theta)));
+        }
+        if row.max_abs_theta > THETA_BOUND && row.bounded
+            && MethodSettings::paper(row.method).policy != PolicyForm::Flat4 {
+            return Err(bad(format!(
+                "bounded, but max |Theta| = {} exceeds {THETA_BOUND}",
+                row.max_abs_theta
+            )));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// The rows of `method` (any variant and study) in `rows`, by run index.
+pub fn rows_of(rows: &[RunRow], method: Method) -> Vec<&RunRow> {
+    let mut of: Vec<&RunRow> = rows.iter().filter(|r| r.method == method).collect();
+    of.sort_by_key(|r| r.run);
+    of
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row() -> RunRow {
+        RunRow {
+            experiment: Experiment::Table4,
+            method: Method::Hierarchical,
+            variant: "k10".into(),
+            study: "reuse".into(),
+            run: 3,
+            seed: u64::MAX,
+            episodes: 100,
+            success: true,
+            first_pass: Some(12),
+            steps_to_first_pass: Some(40_000),
+            learning_steps: 1_000_000,
+            test_steps: 40_000,
+            max_abs_theta: 2.978e6,
+            bounded: false,
+            held_iterations: 2,
+            final_reward_per_step: Some(-3.0e-5),
+        }
+    }
+
+    #[test]
+    fn a_table_reads_back_what_was_written_with_every_column() {
+        let mut none = row();
+        none.first_pass = None;
+        none.steps_to_first_pass = None;
+        none.final_reward_per_step = None;
+        none.max_abs_theta = f64::INFINITY;
+        let rows = vec![row(), none];
+        let bytes = write_csv(&rows).unwrap();
+        let text = String::from_utf8(bytes.clone()).unwrap();
+        assert_eq!(text.lines().next().unwrap(), COLUMNS.join(","));
+        assert_eq!(read_csv(&bytes).unwrap(), rows);
+    }
+
+    #[test]
+    fn a_table_that_contradicts_itself_is_refused() {
+        let cases: Vec<(Box<dyn Fn(&mut RunRow)>, &str)> = vec![
+            (Box::new(|r| r.first_pass = Some(100)), "first pass in episode 100"),
+            (Box::new(|r| r.steps_to_first_pass = Some(2_000_000)), "steps of learning"),
+            (Box::new(|r| r.steps_to_first_pass = None), "needs its steps"),
+            (Box::new(|r| r.max_abs_theta = f64::NAN), "max |Theta|"),
+            (Box::new(|r| r.bounded = true), "bounded, but"),
+        ];
+        for (edit, message) in cases {
+            let mut r = row();
+            edit(&mut r);
+            let bytes = write_csv(&[r]).unwrap();
+            let e = read_csv(&bytes).unwrap_err().to_string();
+            assert!(e.contains(message), "{e}");
+        }
+        let e = read_csv(b"experiment,method\n").unwrap_err();
+        assert!(matches!(e, TableError::Header { .. }), "{e}");
+        let mut text = String::from_utf8(write_csv(&[row()]).unwrap()).unwrap();
+        text = text.replace(",true,", ",maybe,");
+        assert!(matches!(read_csv(text.as_bytes()), Err(TableError::Csv(_))));
+    }
+
+    #[test]
+    fn the_two_readings_differ_only_for_an_unbounded_success() {
+        let r = row();
+        assert!(r.succeeded(Reading::Test) && !r.succeeded(Reading::Bounded));
+        // Success is worth the budget plus one; the earliness 100 - 12 follows.
+        assert_eq!(r.score(Reading::Test), 101.0 + 88.0);
+        assert_eq!(r.score(Reading::Bounded), 88.0);
+        let calm = RunRow { bounded: true, max_abs_theta: 10.0, ..row() };
+        assert_eq!(calm.score(Reading::Test), calm.score(Reading::Bounded));
+    }
+}
