@@ -1,16 +1,20 @@
 //! The claims table: for each of the paper's three comparisons (Table 1: off-NAC beats
 //! on-NAC; Table 2: off-NAC_2's exploration beats off-NAC_0; Table 4: the hierarchical policy
 //! beats the flat one; the catalogue's `Experiment::claim`), the paper's numbers, ours with
-//! 95 % intervals, and a verdict, computed from the run files of `reproduce`.
+//! 95 % intervals, and a verdict, computed from the per-run table (`runs.csv`) that the
+//! command writes from the run files of `reproduce` and reads back.
 //!
-//! Per method: the success rate with its Wilson interval, the episode of the first pass over
-//! the runs with one, with bootstrap intervals of its mean and interquartile mean
-//! (`scoring::IntervalSummary`). Per claim: the probability of improvement P(X better than Y)
-//! of a random run of X over a random run of Y, with its bootstrap interval, on the per-run
-//! order "a successful run beats a failed one; between two of the same verdict, the earlier
-//! first pass is better (no pass counts as the episode budget)" (`scoring::RunResult::score`).
-//! The verdict reads that interval (`scoring::Verdict::of`): above 1/2 the paper's ordering is
-//! reproduced, below 1/2 it is reversed, and an interval containing 1/2 does not reproduce it.
+//! Per method: the success rate with its Wilson interval, the first pass over the runs with
+//! one, in episodes and in environment steps, with bootstrap intervals of its mean and
+//! interquartile mean. Per claim: the probability of improvement P(X better than Y) of a
+//! random run of X over a random run of Y on the per-run order "a successful run beats a
+//! failed one; between two of the same verdict, the earlier first pass is better (no pass
+//! counts as the episode budget)" (`scoring::RunResult::score`), with the rank-based score
+//! interval (paired where the runs share their seeds), and the verdict in four words over
+//! the family of the three claims with Holm's correction (`bench_tasks::experiments::verdict`):
+//! better, worse, equivalent (inside the margin [0.40, 0.60]) or inconclusive. The claims
+//! whose policy has leaves (Table 4) are reported under the second reading of success as well
+//! (the test and |Theta| within the bound); the verdict is the first reading's.
 //!
 //! The run files are checked before they are read, as `report` checks them: the runs of
 //! `reproduce` must be those of the plan the settings flags give (`experiments::check_runs`),
@@ -19,10 +23,12 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
-use bench_tasks::experiments::scoring::{self, IntervalSummary, RunResult, Verdict};
+use anyhow::{Context, Result, bail};
+use bench_tasks::experiments::scoring::{IntervalSummary, RunResult};
+use bench_tasks::experiments::table::{self, RUNS_CSV, Reading, RunRow, StepsSummary};
+use bench_tasks::experiments::verdict::{self, Comparison, Judgement, Verdict, VerdictRule};
 use bench_tasks::experiments::{
-    Experiment, Method, MethodSettings, PAPER_RUNS, PaperResult, Profile,
+    Experiment, Method, MethodSettings, PAPER_RUNS, PaperResult, PolicyForm, Profile,
 };
 use bench_tasks::statistics::{Bootstrap, Interval};
 use rand::SeedableRng;
@@ -148,16 +154,20 @@ fn publish<T: Serialize>(dir: &Path, name: &str, table: &T, text: &str) -> Resul
     Ok(())
 }
 
-/// One method's results with intervals.
+/// One method's results with intervals, under one reading of success.
 #[derive(Debug, Clone, Serialize)]
 pub struct MethodResult {
     /// The method.
     pub method: Method,
     /// The paper's numbers.
     pub paper: PaperResult,
-    /// Runs, successes and the first passes, with their intervals.
+    /// Runs, successes and the first passes (in episodes), with their intervals.
     #[serde(flatten)]
     pub results: IntervalSummary,
+    /// The environment steps to the first pass, with their intervals.
+    pub steps_to_first_pass: StepsSummary,
+    /// Runs whose leaf coefficients stayed within the |Theta| bound.
+    pub bounded_runs: usize,
 }
 
 /// One claim's row.
@@ -167,51 +177,157 @@ pub struct ClaimRow {
     pub claim: &'static str,
     /// The experiment.
     pub experiment: Experiment,
+    /// The reading of success the row uses.
+    pub reading: Reading,
     /// X, the method the paper finds better.
     pub better: MethodResult,
     /// Y.
     pub worse: MethodResult,
-    /// P(X better than Y) with its bootstrap 95 % interval.
-    pub probability_of_improvement: Option<Interval>,
+    /// The score interval of P(X better than Y), its p-values and the verdict (`None`: no
+    /// data).
+    pub judgement: Option<Judgement>,
     /// The verdict.
     pub verdict: Verdict,
 }
 
-/// The claims table from the run files under `dir`; `episodes` per experiment is read from
-/// the runs (the length of their records). Every run file read is checked first (`check`;
-/// see the module's documentation). Seeded: the same files give the same intervals.
-pub fn claims(dir: &Path, seed: u64, source: Source, check: &Check) -> Result<Vec<ClaimRow>> {
-    let mut out = Vec::new();
-    for (i, experiment) in Experiment::ALL.into_iter().enumerate() {
+/// `claims.json`: the family of the paper's three claims under the one definition of
+/// success, and the claims whose policy has leaves (Table 4) under the second reading.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClaimsTable {
+    /// The per-run table every number is computed from, beside this file.
+    pub table: &'static str,
+    /// The verdict rule.
+    pub rule: VerdictRule,
+    /// The family: one row per claim, under the test (the one definition of success).
+    pub claims: Vec<ClaimRow>,
+    /// The claims of a policy with leaves under the second reading (the test and |Theta|
+    /// within the bound), each judged in the family with the others' first reading.
+    pub second_reading: Vec<ClaimRow>,
+}
+
+/// The claims table from the run files under `dir`. Every run file read is checked first
+/// (`check`; see the module's documentation); the per-run table is written to
+/// `dir/runs.csv`, read back, and every number comes from the rows read
+/// ([`claims_from_rows`]). Seeded: the same files give the same intervals.
+pub fn claims(dir: &Path, seed: u64, source: Source, check: &Check) -> Result<ClaimsTable> {
+    let mut rows = Vec::new();
+    for experiment in Experiment::ALL {
         let claim = experiment.claim();
         let (x, y) = (claim.better, claim.worse);
-        let (xs, ys) = match source {
+        let runs = match source {
             Source::Reproduction => {
                 let mut runs = load_runs(dir, experiment.name(), x.name())?;
-                let of_x = runs.len();
                 runs.extend(load_runs(dir, experiment.name(), y.name())?);
                 check_reproduction(dir, experiment, &runs, check)?;
-                let ys = runs.split_off(of_x);
-                (runs, ys)
+                runs
             }
-            Source::Tuned => (
-                tuned_runs(dir, experiment, x, check.any_revision)?,
-                tuned_runs(dir, experiment, y, check.any_revision)?,
-            ),
+            Source::Tuned => {
+                let mut runs = tuned_runs(dir, experiment, x, check.any_revision)?;
+                runs.extend(tuned_runs(dir, experiment, y, check.any_revision)?);
+                runs
+            }
         };
-        let (xs, ex) = scoring::run_results(&xs);
-        let (ys, ey) = scoring::run_results(&ys);
-        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(i as u64));
-        out.push(compare(
-            claim.statement,
-            experiment,
-            (x, &xs),
-            (y, &ys),
-            ex.max(ey),
-            &mut rng,
-        )?);
+        rows.extend(runs.iter().map(RunRow::of));
     }
-    Ok(out)
+    let rows = crate::store::write_and_read_table(&dir.join(RUNS_CSV), &rows)?;
+    claims_from_rows(&rows, seed)
+}
+
+/// The claims table from a per-run table's rows alone: for each of the catalogue's claims the
+/// rows of X and of Y (by run index), their summaries, and the family's verdicts
+/// (`verdict::judge`, the default rule). The bootstrap intervals of each experiment draw from
+/// `seed` plus its place in the catalogue.
+pub fn claims_from_rows(rows: &[RunRow], seed: u64) -> Result<ClaimsTable> {
+    let rule = VerdictRule::default();
+    let sides: Vec<(Experiment, Vec<&RunRow>, Vec<&RunRow>)> = Experiment::ALL
+        .into_iter()
+        .map(|experiment| {
+            let claim = experiment.claim();
+            let of = |m: Method| {
+                let mut r: Vec<&RunRow> = rows
+                    .iter()
+                    .filter(|r| r.experiment == experiment && r.method == m)
+                    .collect();
+                r.sort_by_key(|r| r.run);
+                r
+            };
+            (experiment, of(claim.better), of(claim.worse))
+        })
+        .collect();
+    let first = family(&sides, &[Reading::Test; 3], seed, &rule)?;
+    let mut second = Vec::new();
+    for (k, (experiment, xs, ys)) in sides.iter().enumerate() {
+        let claim = experiment.claim();
+        let has_leaves = [claim.better, claim.worse]
+            .iter()
+            .any(|&m| MethodSettings::paper(m).policy != PolicyForm::Flat4);
+        if has_leaves && !(xs.is_empty() || ys.is_empty()) {
+            let mut readings = [Reading::Test; 3];
+            readings[k] = Reading::Bounded;
+            second.push(family(&sides, &readings, seed, &rule)?.swap_remove(k));
+        }
+    }
+    Ok(ClaimsTable {
+        table: RUNS_CSV,
+        rule,
+        claims: first,
+        second_reading: second,
+    })
+}
+
+/// The rows of a family of claims, claim k under `readings[k]`.
+fn family(
+    sides: &[(Experiment, Vec<&RunRow>, Vec<&RunRow>)],
+    readings: &[Reading],
+    seed: u64,
+    rule: &VerdictRule,
+) -> Result<Vec<ClaimRow>> {
+    let scores: Vec<(Vec<f64>, Vec<f64>)> = sides
+        .iter()
+        .zip(readings)
+        .map(|((_, xs, ys), &reading)| {
+            // One episode budget per claim: the longer run's.
+            let episodes = xs.iter().chain(ys).map(|r| r.episodes).max().unwrap_or(0);
+            let score = |rows: &[&RunRow]| -> Vec<f64> {
+                rows.iter()
+                    .map(|r| r.result(reading).score(episodes))
+                    .collect()
+            };
+            (score(xs), score(ys))
+        })
+        .collect();
+    let comparisons: Vec<Option<Comparison>> = sides
+        .iter()
+        .zip(&scores)
+        .map(|((_, xs, ys), (sx, sy))| {
+            (!(xs.is_empty() || ys.is_empty())).then(|| Comparison {
+                x: sx,
+                y: sy,
+                pairing: table::pairing(xs, ys),
+            })
+        })
+        .collect();
+    let judged = verdict::judge(&comparisons, rule)?;
+    let bootstrap = Bootstrap::new(RESAMPLES, 0.95)?;
+    sides
+        .iter()
+        .zip(readings)
+        .zip(judged)
+        .enumerate()
+        .map(|(i, (((experiment, xs, ys), &reading), judgement))| {
+            let claim = experiment.claim();
+            let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(i as u64));
+            Ok(ClaimRow {
+                claim: claim.statement,
+                experiment: *experiment,
+                reading,
+                better: method_result(claim.better, xs, reading, &bootstrap, &mut rng)?,
+                worse: method_result(claim.worse, ys, reading, &bootstrap, &mut rng)?,
+                verdict: judgement.map_or(Verdict::NoData, |j| j.verdict),
+                judgement,
+            })
+        })
+        .collect()
 }
 
 /// Checks that `runs` of `experiment` under `dir` are runs of the plan of `check`'s settings
@@ -307,39 +423,20 @@ fn uniform(
         .collect()
 }
 
-/// One claim from the runs of X and Y, `episodes` learning episodes each.
-pub fn compare(
-    claim: &'static str,
-    experiment: Experiment,
-    (x, xs): (Method, &[RunResult]),
-    (y, ys): (Method, &[RunResult]),
-    episodes: usize,
-    rng: &mut ChaCha8Rng,
-) -> Result<ClaimRow> {
-    let bootstrap = Bootstrap::new(RESAMPLES, 0.95)?;
-    let better = method_result(x, xs, &bootstrap, rng)?;
-    let worse = method_result(y, ys, &bootstrap, rng)?;
-    let (probability, verdict) = scoring::compare_runs(xs, ys, episodes, &bootstrap, rng)?;
-    Ok(ClaimRow {
-        claim,
-        experiment,
-        better,
-        worse,
-        probability_of_improvement: probability,
-        verdict,
-    })
-}
-
 fn method_result(
     method: Method,
-    runs: &[RunResult],
+    rows: &[&RunRow],
+    reading: Reading,
     bootstrap: &Bootstrap,
     rng: &mut ChaCha8Rng,
 ) -> Result<MethodResult> {
+    let results: Vec<RunResult> = rows.iter().map(|r| r.result(reading)).collect();
     Ok(MethodResult {
         method,
         paper: method.entry().paper,
-        results: IntervalSummary::of(runs, bootstrap, rng)?,
+        results: IntervalSummary::of(&results, bootstrap, rng)?,
+        steps_to_first_pass: StepsSummary::of(rows, bootstrap, rng)?,
+        bounded_runs: rows.iter().filter(|r| r.bounded).count(),
     })
 }
 
@@ -353,37 +450,45 @@ pub struct Agreement {
     pub reference: MethodResult,
     /// The method's results under the compared settings.
     pub compared: MethodResult,
-    /// P(a compared run is better than a reference run) with its bootstrap 95 % interval.
-    pub probability_of_improvement: Option<Interval>,
-    /// What the interval says, in words: "compared better", "reference better" or "no
-    /// difference found".
+    /// The score interval of P(a compared run is better than a reference run), its p-values
+    /// and the verdict, in the family of every method compared.
+    pub judgement: Judgement,
+    /// What the verdict says, in words: "compared better", "reference better",
+    /// "equivalent" or "inconclusive".
     pub verdict: &'static str,
 }
 
 /// The verdict of an agreement row in words.
 fn difference(verdict: Verdict) -> &'static str {
     match verdict {
-        Verdict::Reproduced => "compared better",
-        Verdict::Reversed => "reference better",
-        Verdict::NotReproduced => "no difference found",
+        Verdict::Better => "compared better",
+        Verdict::Worse => "reference better",
+        Verdict::Equivalent => "equivalent",
+        Verdict::Inconclusive => "inconclusive",
         Verdict::NoData => "no data",
     }
 }
 
+/// The study label of the reference runs in an agreement's per-run table.
+pub const REFERENCE: &str = "reference";
+/// The study label of the compared runs.
+pub const COMPARED: &str = "compared";
+
 /// Every method with runs in both directories, the compared runs against the reference ones,
-/// on the claims' per-run order. Each method's runs must share one settings value and, unless
-/// `any_revision`, one code revision within each directory. Seeded: the same files give the
-/// same intervals.
+/// on the claims' per-run order, judged as one family. Each method's runs must share one
+/// settings value and, unless `any_revision`, one code revision within each directory. The
+/// per-run table of both (study `reference` or `compared`) is written to
+/// `compared/agreement-runs.csv`, and the rows read back are what the table is computed from.
 pub fn agreement(
     reference: &Path,
     compared: &Path,
     seed: u64,
     any_revision: bool,
 ) -> Result<Vec<Agreement>> {
-    let mut out = Vec::new();
-    for (i, method) in Method::ALL.into_iter().enumerate() {
+    let mut rows = Vec::new();
+    for method in Method::ALL {
         let experiment = method.experiment();
-        let load = |dir: &Path| -> Result<(Vec<RunResult>, usize)> {
+        let load = |dir: &Path| -> Result<Vec<RunRecord>> {
             let runs = load_runs(dir, experiment.name(), method.name())?;
             let differing = uniform(dir, &runs, None, any_revision);
             if !differing.is_empty() {
@@ -410,13 +515,14 @@ pub fn agreement(
                     }
                 );
             }
-            Ok(scoring::run_results(&runs))
+            Ok(runs)
         };
-        let (refs, er) = load(reference)?;
-        let (comps, ec) = load(compared)?;
+        let refs = load(reference)?;
+        let comps = load(compared)?;
         if refs.is_empty() || comps.is_empty() {
             continue;
         }
+        let (er, ec) = (refs[0].id.settings.episodes, comps[0].id.settings.episodes);
         if er != ec {
             bail!(
                 "{} of {}: {er} learning episodes under {} but {ec} under {}; compare runs of the same length",
@@ -426,37 +532,80 @@ pub fn agreement(
                 compared.display()
             );
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(i as u64));
-        out.push(agree(experiment, method, &refs, &comps, er, &mut rng)?);
+        let labelled = |runs: &[RunRecord], study: &str| {
+            runs.iter()
+                .map(|r| RunRow {
+                    study: study.to_string(),
+                    ..RunRow::of(r)
+                })
+                .collect::<Vec<_>>()
+        };
+        rows.extend(labelled(&refs, REFERENCE));
+        rows.extend(labelled(&comps, COMPARED));
     }
-    Ok(out)
+    let rows = crate::store::write_and_read_table(&compared.join("agreement-runs.csv"), &rows)?;
+    agreement_from_rows(&rows, seed)
 }
 
-/// One agreement row from the runs of one method under the reference and the compared
-/// settings, `episodes` learning episodes each.
-pub fn agree(
-    experiment: Experiment,
-    method: Method,
-    reference: &[RunResult],
-    compared: &[RunResult],
-    episodes: usize,
-    rng: &mut ChaCha8Rng,
-) -> Result<Agreement> {
-    let c = compare(
-        "compared against reference",
-        experiment,
-        (method, compared),
-        (method, reference),
-        episodes,
-        rng,
-    )?;
-    Ok(Agreement {
-        experiment,
-        reference: c.worse,
-        compared: c.better,
-        probability_of_improvement: c.probability_of_improvement,
-        verdict: difference(c.verdict),
-    })
+/// The agreement table from a per-run table's rows alone (study `reference` or `compared`).
+pub fn agreement_from_rows(rows: &[RunRow], seed: u64) -> Result<Vec<Agreement>> {
+    let rule = VerdictRule::default();
+    let sides: Vec<(Method, Vec<&RunRow>, Vec<&RunRow>)> = Method::ALL
+        .into_iter()
+        .map(|m| {
+            let of = |study: &str| {
+                let mut r: Vec<&RunRow> = rows
+                    .iter()
+                    .filter(|r| r.method == m && r.study == study)
+                    .collect();
+                r.sort_by_key(|r| r.run);
+                r
+            };
+            (m, of(REFERENCE), of(COMPARED))
+        })
+        .filter(|(_, r, c)| !(r.is_empty() || c.is_empty()))
+        .collect();
+    let scores: Vec<(Vec<f64>, Vec<f64>)> = sides
+        .iter()
+        .map(|(_, r, c)| {
+            let episodes = r.iter().chain(c).map(|r| r.episodes).max().unwrap_or(0);
+            let score = |rows: &[&RunRow]| -> Vec<f64> {
+                rows.iter()
+                    .map(|r| r.result(Reading::Test).score(episodes))
+                    .collect()
+            };
+            (score(c), score(r))
+        })
+        .collect();
+    let comparisons: Vec<Option<Comparison>> = sides
+        .iter()
+        .zip(&scores)
+        .map(|((_, r, c), (sc, sr))| {
+            Some(Comparison {
+                x: sc,
+                y: sr,
+                pairing: table::pairing(c, r),
+            })
+        })
+        .collect();
+    let judged = verdict::judge(&comparisons, &rule)?;
+    let bootstrap = Bootstrap::new(RESAMPLES, 0.95)?;
+    sides
+        .iter()
+        .zip(judged)
+        .map(|((method, r, c), judgement)| {
+            let i = Method::ALL.iter().position(|m| m == method).unwrap_or(0);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(i as u64));
+            let judgement = judgement.context("every agreement row has runs on both sides")?;
+            Ok(Agreement {
+                experiment: method.experiment(),
+                reference: method_result(*method, r, Reading::Test, &bootstrap, &mut rng)?,
+                compared: method_result(*method, c, Reading::Test, &bootstrap, &mut rng)?,
+                verdict: difference(judgement.verdict),
+                judgement,
+            })
+        })
+        .collect()
 }
 
 fn interval_text(i: &Option<Interval>, digits: usize) -> String {
@@ -468,40 +617,92 @@ fn interval_text(i: &Option<Interval>, digits: usize) -> String {
     })
 }
 
+/// Steps in thousands, with the interval.
+fn steps_text(i: &Option<Interval>) -> String {
+    i.map_or("-".to_string(), |i| {
+        format!(
+            "{:.1}k [{:.1}k, {:.1}k]",
+            i.estimate / 1e3,
+            i.low / 1e3,
+            i.high / 1e3
+        )
+    })
+}
+
+/// A method's cell: successes with Wilson's interval, the first pass in episodes and in
+/// environment steps.
+fn method_cell(m: &MethodResult) -> String {
+    let rate = m.results.success_rate.map_or("-".to_string(), |r| {
+        format!("[{:.2}, {:.2}]", r.low, r.high)
+    });
+    format!(
+        "{}/{} {rate}; first pass {} episodes, {} steps",
+        m.results.successes,
+        m.results.runs,
+        interval_text(&m.results.mean_first_pass, 1),
+        steps_text(&m.steps_to_first_pass.mean),
+    )
+}
+
+/// The p-value as the tables print it.
+fn p_text(p: f64) -> String {
+    if p < 1e-4 {
+        "< 1e-4".to_string()
+    } else {
+        format!("{p:.4}")
+    }
+}
+
+/// A verdict with what an inconclusive one needs.
+fn verdict_text(j: &Option<Judgement>, verdict: Verdict) -> String {
+    match j {
+        Some(Judgement {
+            runs_needed: Some(n),
+            ..
+        }) => format!(
+            "{} (about {n} runs per method would decide)",
+            verdict.name()
+        ),
+        _ => verdict.name().to_string(),
+    }
+}
+
 /// The agreement table in Markdown.
 pub fn agreement_markdown(rows: &[Agreement], reference: &Path, compared: &Path) -> String {
-    let method = |m: &MethodResult| {
-        format!(
-            "{}/{}, first pass {}",
-            m.results.successes,
-            m.results.runs,
-            interval_text(&m.results.mean_first_pass, 1)
-        )
-    };
     let mut s = format!(
-        "Reference: {}; compared: {}.\n\n| experiment | method | reference | compared | P(compared better) | verdict |\n| --- | --- | --- | --- | --- | --- |\n",
+        "Reference: {}; compared: {}. Per-run table: `agreement-runs.csv`.\n\n| experiment | method | reference | compared | P(compared better), 95 % | simultaneous | Holm p (difference, equivalence) | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
         reference.display(),
         compared.display()
     );
     for r in rows {
+        let j = &r.judgement;
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {}, {} | {} |\n",
             r.experiment.name(),
             r.reference.method.name(),
-            method(&r.reference),
-            method(&r.compared),
-            interval_text(&r.probability_of_improvement, 2),
-            r.verdict
+            method_cell(&r.reference),
+            method_cell(&r.compared),
+            interval_text(&Some(j.interval), 2),
+            interval_text(&Some(j.simultaneous), 2),
+            p_text(j.p_difference_holm),
+            p_text(j.p_equivalence_holm),
+            verdict_text(&Some(*j), j.verdict),
         );
     }
-    s += &format!(
-        "\nSuccesses of the final test; mean first-pass episode over the runs with a pass, with its stratified bootstrap 95 % interval ({RESAMPLES} resamples); P(compared better) on the claims' per-run order (success first, then the earlier first pass) with its bootstrap interval.\n"
-    );
+    s += &rule_note(&VerdictRule::default(), rows.len());
     s
 }
 
+/// The note under a table of verdicts.
+fn rule_note(rule: &VerdictRule, family: usize) -> String {
+    format!(
+        "\nSuccess rates with Wilson 95 % intervals; first passes over the runs with a pass, in learning episodes and in environment steps (up to and including the episode of the first pass), with stratified bootstrap 95 % intervals of the mean ({RESAMPLES} resamples). P(X better than Y) on the per-run order (success first, then the earlier first pass): the rank-based score interval (docs/interval.md), paired where the runs share their seeds, at 95 % and simultaneous at 1 - {} / {family}. Verdicts over the family of {family} with Holm's correction at {}: better or worse where P = 1/2 is rejected, equivalent where the margin [{}, {}] holds P, otherwise inconclusive.\n",
+        rule.alpha, rule.alpha, rule.margin_low, rule.margin_high
+    )
+}
+
 /// The claims table in Markdown.
-pub fn markdown(claims: &[ClaimRow]) -> String {
+pub fn markdown(table: &ClaimsTable) -> String {
     let method = |m: &MethodResult| {
         let paper = format!(
             "{}/{PAPER_RUNS}, {}",
@@ -510,34 +711,47 @@ pub fn markdown(claims: &[ClaimRow]) -> String {
                 .mean_first_pass
                 .map_or("-".into(), |f| format!("{f:.1}"))
         );
-        let rate = m.results.success_rate.map_or("-".to_string(), |r| {
-            format!("[{:.2}, {:.2}]", r.low, r.high)
-        });
         format!(
-            "{}: paper {paper}; ours {}/{} {rate}, first pass mean {} IQM {}",
+            "{}: paper {paper}; ours {}",
             m.method.name(),
-            m.results.successes,
-            m.results.runs,
-            interval_text(&m.results.mean_first_pass, 1),
-            interval_text(&m.results.iqm_first_pass, 1)
+            method_cell(m)
         )
     };
-    let mut s = String::from(
-        "| claim | X | Y | P(X better than Y) | verdict |\n| --- | --- | --- | --- | --- |\n",
+    let mut s = format!(
+        "Per-run table: `{}`.\n\n| claim | success | X | Y | P(X better than Y), 95 % | simultaneous | Holm p (difference, equivalence) | verdict |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        table.table
     );
-    for c in claims {
+    for c in table.claims.iter().chain(&table.second_reading) {
+        let (p, simultaneous, holm) = match &c.judgement {
+            Some(j) => (
+                interval_text(&Some(j.interval), 2),
+                interval_text(&Some(j.simultaneous), 2),
+                format!(
+                    "{}, {}",
+                    p_text(j.p_difference_holm),
+                    p_text(j.p_equivalence_holm)
+                ),
+            ),
+            None => ("-".into(), "-".into(), "-".into()),
+        };
         s += &format!(
-            "| {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {p} | {simultaneous} | {holm} | {} |\n",
             c.claim,
+            c.reading.name(),
             method(&c.better),
             method(&c.worse),
-            interval_text(&c.probability_of_improvement, 2),
-            c.verdict.name()
+            verdict_text(&c.judgement, c.verdict)
         );
     }
-    s += &format!(
-        "\nSuccess rates with Wilson 95 % intervals; first-pass episodes over the runs with a pass, with stratified bootstrap 95 % intervals ({RESAMPLES} resamples) of the mean and the interquartile mean; P(X better than Y) on the per-run order (success first, then the earlier first pass) with its bootstrap interval.\n"
-    );
+    let family = table
+        .claims
+        .iter()
+        .filter(|c| c.judgement.is_some())
+        .count();
+    s += &rule_note(&table.rule, family);
+    if !table.second_reading.is_empty() {
+        s += "\nThe verdicts are those under the test (the paper's success, the one definition); a row under \"the test and |Theta| <= 1e3\" is the second reading, judged in the family with the other claims' first reading, and reported only.\n";
+    }
     s
 }
 
@@ -562,34 +776,61 @@ mod tests {
         assert!(parse(&["claims", "new", "--tuned"]).is_ok());
     }
 
-    fn runs(successes: usize, failures: usize, first: usize) -> Vec<RunResult> {
-        (0..successes)
-            .map(|i| RunResult {
-                success: true,
-                first_pass: Some(first + i),
+    /// Rows of `method`: `successes` successful runs passing first in episodes `first`,
+    /// `first + 1`, ..., then `failures` runs without a pass, 100 episodes of 1000 steps each;
+    /// run i has seed i.
+    fn rows(method: Method, successes: usize, failures: usize, first: usize) -> Vec<RunRow> {
+        (0..successes + failures)
+            .map(|i| {
+                let pass = (i < successes).then_some(first + i);
+                RunRow {
+                    experiment: method.experiment(),
+                    method,
+                    variant: String::new(),
+                    study: String::new(),
+                    run: i,
+                    seed: i as u64,
+                    episodes: 100,
+                    success: pass.is_some(),
+                    first_pass: pass,
+                    steps_to_first_pass: pass.map(|f| 1000 * (f as u64 + 1)),
+                    learning_steps: 100_000,
+                    test_steps: 5000,
+                    max_abs_theta: 1.0,
+                    bounded: true,
+                    held_iterations: 0,
+                    final_reward_per_step: Some(0.0),
+                }
             })
-            .chain((0..failures).map(|_| RunResult {
-                success: false,
-                first_pass: None,
-            }))
             .collect()
+    }
+
+    fn labelled(mut rows: Vec<RunRow>, study: &str) -> Vec<RunRow> {
+        for r in &mut rows {
+            r.study = study.to_string();
+        }
+        rows
     }
 
     #[test]
     fn agreement_reads_the_interval_as_a_difference_between_the_settings() {
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let (e, m) = (Experiment::Table1, Method::OffNac);
-        // The same runs under both settings: P = 1/2 exactly, no difference.
-        let same = runs(8, 2, 10);
-        let row = agree(e, m, &same, &same, 100, &mut rng).unwrap();
-        assert_eq!(row.probability_of_improvement.unwrap().estimate, 0.5);
-        assert_eq!(row.verdict, "no difference found");
+        let m = Method::OffNac;
+        // The same runs under both settings: P = 1/2 exactly; 10 runs cannot tell.
+        let same = rows(m, 8, 2, 10);
+        let mut table = labelled(same.clone(), REFERENCE);
+        table.extend(labelled(same, COMPARED));
+        let row = &agreement_from_rows(&table, 3).unwrap()[0];
+        assert_eq!(row.judgement.interval.estimate, 0.5);
+        assert_eq!(row.verdict, "inconclusive");
+        assert!(row.judgement.runs_needed.unwrap() > 10);
         // Compared runs all succeed early, reference runs all fail: compared better, and the
         // other way round reference better.
-        let good = runs(20, 0, 5);
-        let bad = runs(0, 20, 0);
-        let row = agree(e, m, &bad, &good, 100, &mut rng).unwrap();
-        assert_eq!(row.probability_of_improvement.unwrap().estimate, 1.0);
+        let good = rows(m, 20, 0, 5);
+        let bad = rows(m, 0, 20, 0);
+        let mut table = labelled(bad.clone(), REFERENCE);
+        table.extend(labelled(good.clone(), COMPARED));
+        let row = &agreement_from_rows(&table, 3).unwrap()[0];
+        assert_eq!(row.judgement.interval.estimate, 1.0);
         assert_eq!(row.verdict, "compared better");
         assert_eq!(
             (
@@ -598,63 +839,68 @@ mod tests {
             ),
             (0, 20)
         );
-        let row = agree(e, m, &good, &bad, 100, &mut rng).unwrap();
-        assert_eq!(row.verdict, "reference better");
+        let mut table = labelled(good, REFERENCE);
+        table.extend(labelled(bad, COMPARED));
+        assert_eq!(
+            agreement_from_rows(&table, 3).unwrap()[0].verdict,
+            "reference better"
+        );
     }
 
     #[test]
-    fn verdicts_follow_the_interval_of_the_probability_of_improvement() {
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
-        // 20 successes with early passes against 20 failures: P = 1, reproduced.
-        let c = compare(
-            "x",
-            Experiment::Table1,
-            (Method::OffNac, &runs(20, 0, 10)),
-            (Method::OnNac, &runs(0, 20, 0)),
-            100,
-            &mut rng,
-        )
-        .unwrap();
-        assert_eq!(c.verdict, Verdict::Reproduced);
-        assert_eq!(c.probability_of_improvement.unwrap().estimate, 1.0);
-        let rate = c.better.results.success_rate.unwrap();
+    fn verdicts_come_from_the_rows_in_four_words() {
+        // Table 1: 20 early successes against 20 failures, better. Table 2: the same the other
+        // way round, worse. Table 4: no flat runs, no data (and not in the family).
+        let mut table = rows(Method::OffNac, 20, 0, 10);
+        table.extend(rows(Method::OnNac, 0, 20, 0));
+        table.extend(rows(Method::OffNac2, 0, 20, 0));
+        table.extend(rows(Method::OffNac0, 20, 0, 10));
+        table.extend(rows(Method::Hierarchical, 5, 5, 10));
+        let claims = claims_from_rows(&table, 1).unwrap();
+        let verdicts: Vec<Verdict> = claims.claims.iter().map(|c| c.verdict).collect();
+        assert_eq!(
+            verdicts,
+            vec![Verdict::Better, Verdict::Worse, Verdict::NoData]
+        );
+        let j = claims.claims[0].judgement.unwrap();
+        assert_eq!((j.interval.estimate, j.family), (1.0, 2));
+        assert_eq!(j.pairing, bench_tasks::statistics::Pairing::Paired);
+        let rate = claims.claims[0].better.results.success_rate.unwrap();
         assert_eq!(rate.estimate, 1.0);
-        // The same the other way round: reversed.
-        let c = compare(
-            "x",
-            Experiment::Table1,
-            (Method::OffNac, &runs(0, 20, 0)),
-            (Method::OnNac, &runs(20, 0, 10)),
-            100,
-            &mut rng,
-        )
-        .unwrap();
-        assert_eq!(c.verdict, Verdict::Reversed);
-        // Identical samples: P = 1/2, and the interval contains it.
-        let same = runs(5, 5, 10);
-        let c = compare(
-            "x",
-            Experiment::Table1,
-            (Method::OffNac, &same),
-            (Method::OnNac, &same),
-            100,
-            &mut rng,
-        )
-        .unwrap();
-        assert_eq!(c.verdict, Verdict::NotReproduced);
-        assert_eq!(c.probability_of_improvement.unwrap().estimate, 0.5);
-        // No runs of one method.
-        let c = compare(
-            "x",
-            Experiment::Table1,
-            (Method::OffNac, &same),
-            (Method::OnNac, &[]),
-            100,
-            &mut rng,
-        )
-        .unwrap();
-        assert_eq!(c.verdict, Verdict::NoData);
-        assert!(markdown(&[c]).contains("no data"));
+        // Steps to the first pass: 1000 per episode up to and including the pass's, passes
+        // in episodes 10..29: mean 20.5 thousand.
+        let steps = claims.claims[0].better.steps_to_first_pass.mean.unwrap();
+        assert_eq!(steps.estimate, 20_500.0);
+        assert!(claims.second_reading.is_empty(), "Table 4 has no data");
+        let text = markdown(&claims);
+        assert!(text.contains("no data") && text.contains("20.5k"), "{text}");
+    }
+
+    #[test]
+    fn table_4_is_read_twice_and_judged_on_the_test() {
+        // Every tree run succeeds but half ran away; the flat runs succeed in 4 of 20, late,
+        // all bounded. Under the test the tree is better; under the second reading P falls.
+        let mut tree = rows(Method::Hierarchical, 20, 0, 10);
+        for r in tree.iter_mut().step_by(2) {
+            r.bounded = false;
+            r.max_abs_theta = 3e6;
+        }
+        let mut table = tree;
+        table.extend(rows(Method::Flat32, 4, 16, 50));
+        let claims = claims_from_rows(&table, 1).unwrap();
+        let test = &claims.claims[2];
+        assert_eq!(
+            (test.reading, test.verdict),
+            (Reading::Test, Verdict::Better)
+        );
+        assert_eq!(claims.second_reading.len(), 1);
+        let second = &claims.second_reading[0];
+        assert_eq!(second.reading, Reading::Bounded);
+        assert_eq!(second.better.results.successes, 10);
+        assert_eq!(second.better.bounded_runs, 10);
+        assert!(
+            second.judgement.unwrap().interval.estimate < test.judgement.unwrap().interval.estimate
+        );
     }
 
     /// A synthetic outcome of `episodes` episodes: a success with a pass at episode 1 for
@@ -738,9 +984,26 @@ mod tests {
         let check = Check::default();
         let table = claims(&runs, 1, Source::Reproduction, &check).unwrap();
         // Off-NAC's even runs succeed and on-NAC's do too: the same runs, 1 of 2 each.
-        assert_eq!(table[0].better.results.successes, 1);
-        assert_eq!(table[0].verdict, Verdict::NotReproduced);
-        assert_eq!(table[1].verdict, Verdict::NoData);
+        assert_eq!(table.claims[0].better.results.successes, 1);
+        assert_eq!(table.claims[0].verdict, Verdict::Inconclusive);
+        assert_eq!(table.claims[1].verdict, Verdict::NoData);
+        // The per-run table beside it holds the four runs, and the claims follow from it.
+        let rows = table::read_csv(&std::fs::read(runs.join(RUNS_CSV)).unwrap()).unwrap();
+        assert_eq!(rows.len(), 4);
+        // A summary of the rows is the summary of the run records they came from.
+        for method in [Method::OffNac, Method::OnNac] {
+            let records = load_runs(&runs, "table1", method.name()).unwrap();
+            let of: Vec<&RunRow> = rows.iter().filter(|r| r.method == method).collect();
+            assert_eq!(
+                table::summary(&of),
+                bench_tasks::experiments::scoring::Summary::of(&records)
+            );
+            assert_eq!(table::summary(&of).mean_steps_to_first_pass, Some(20.0));
+        }
+        assert_eq!(
+            serde_json::to_value(claims_from_rows(&rows, 1).unwrap()).unwrap(),
+            serde_json::to_value(&table).unwrap()
+        );
         // The ablation's runs are read under its own flags only.
         let e = claims(&ablation, 1, Source::Reproduction, &check).unwrap_err();
         assert!(
@@ -845,9 +1108,9 @@ mod tests {
         held_out(0, choice.settings(Method::OffNac));
         held_out(1, choice.settings(Method::OffNac));
         let table = claims(dir.path(), 1, Source::Tuned, &Check::default()).unwrap();
-        assert_eq!(table[0].better.results.runs, 2);
+        assert_eq!(table.claims[0].better.results.runs, 2);
         // On-NAC has no choice: no data.
-        assert_eq!(table[0].verdict, Verdict::NoData);
+        assert_eq!(table.claims[0].verdict, Verdict::NoData);
         // A held-out run of another candidate's settings is refused.
         let other = crate::tune::Candidate {
             alpha: 1.0,

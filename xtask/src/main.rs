@@ -440,9 +440,11 @@ fn print_summary(s: &summary::ExperimentSummary) {
         println!(
             "  {:<14} success {}/{}  first pass {}   (paper: {} , {})",
             m.method,
-            m.successes,
-            m.runs,
-            m.mean_first_pass.map_or("-".into(), |x| format!("{x:.1}")),
+            m.summary.successes,
+            m.summary.runs,
+            m.summary
+                .mean_first_pass
+                .map_or("-".into(), |x| format!("{x:.1}")),
             m.paper
                 .successes
                 .map_or("-".into(), |x| format!("{x}/{PAPER_RUNS}")),

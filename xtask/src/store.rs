@@ -294,6 +294,25 @@ pub fn load_runs(out: &Path, experiment: &str, method: &str) -> Result<Vec<RunRe
 }
 
 /// A sealed record of run `run` of `method` under the paper's settings, for tests.
+/// Writes `rows` as the per-run table `path` and returns the rows read back from it: what a
+/// reader of the file has is what the numbers are computed from.
+pub fn write_and_read_table(
+    path: &Path,
+    rows: &[bench_tasks::experiments::table::RunRow],
+) -> Result<Vec<bench_tasks::experiments::table::RunRow>> {
+    let bytes = bench_tasks::experiments::table::write_csv(rows)?;
+    write_atomic(path, &bytes)?;
+    let read = bench_tasks::experiments::table::read_csv(&std::fs::read(path)?)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    if read != rows {
+        bail!(
+            "{}: the per-run table does not read back to its rows",
+            path.display()
+        );
+    }
+    Ok(read)
+}
+
 #[cfg(test)]
 pub fn test_record(
     method: bench_tasks::experiments::Method,

@@ -7,58 +7,53 @@ use anyhow::{Result, bail};
 use serde::Serialize;
 
 use bench_tasks::experiments::scoring::Summary;
-use bench_tasks::experiments::{PAPER_RUNS, PaperResult};
+use bench_tasks::experiments::table::{self, RUNS_CSV, RunRow};
+use bench_tasks::experiments::{PAPER_RUNS, PaperResult, record};
 
 use crate::experiments::ExperimentPlan;
 use crate::store::{self, RunRecord, load_runs, write_atomic};
 
-/// What one method achieved over its finished runs, as `summary.json` holds it (the numbers
-/// are the library's [`Summary`]).
+/// What one method achieved over its finished runs, as `summary.json` holds it: the
+/// library's [`Summary`] of its rows in the per-run table, with the method's name, the
+/// paper's numbers and the computation's seconds.
 #[derive(Debug, Clone, Serialize)]
 pub struct MethodSummary {
-    /// Method name.
+    /// Method name (with its variant).
     pub method: String,
-    /// Finished runs.
-    pub runs: usize,
-    /// Runs that met the success criterion.
-    pub successes: usize,
-    /// Runs with at least one pass during learning.
-    pub runs_with_a_pass: usize,
-    /// Mean first-pass episode over the runs with a pass.
-    pub mean_first_pass: Option<f64>,
-    /// Standard deviation of the first-pass episode over the runs with a pass.
-    pub sd_first_pass: Option<f64>,
-    /// Smallest and largest first-pass episode.
-    pub range_first_pass: Option<(usize, usize)>,
-    /// Mean average reward over the last 10 % of episodes, over runs.
-    pub final_average_reward: Option<f64>,
+    /// The numbers.
+    #[serde(flatten)]
+    pub summary: Summary,
     /// The paper's successful runs (out of 10) and mean episodes to the first pass.
     pub paper: PaperResult,
     /// Seconds of computation over all runs.
     pub seconds: f64,
 }
 
-/// Summarises the runs of one method: the library's [`Summary`] of the runs, with the
-/// method's name, the paper's numbers and the computation's seconds.
+/// Summarises one method's rows of the per-run table.
 pub fn summarise(
     method: &str,
-    runs: &[RunRecord],
+    rows: &[&RunRow],
     paper: PaperResult,
     seconds: f64,
 ) -> MethodSummary {
-    let s = Summary::of(runs);
     MethodSummary {
         method: method.to_string(),
-        runs: s.runs,
-        successes: s.successes,
-        runs_with_a_pass: s.runs_with_a_pass,
-        mean_first_pass: s.mean_first_pass,
-        sd_first_pass: s.sd_first_pass,
-        range_first_pass: s.range_first_pass,
-        final_average_reward: s.final_average_reward,
+        summary: table::summary(rows),
         paper,
         seconds,
     }
+}
+
+/// The rows of `rows` whose method directory (method and variant) is `name`, by run index.
+pub fn rows_named<'a>(rows: &'a [RunRow], name: &str) -> Vec<&'a RunRow> {
+    let mut of: Vec<&RunRow> = rows
+        .iter()
+        .filter(|r| {
+            record::method_dir(r.method, (!r.variant.is_empty()).then_some(&r.variant)) == name
+        })
+        .collect();
+    of.sort_by_key(|r| r.run);
+    of
 }
 
 /// The whole summary file of an experiment.
@@ -87,8 +82,8 @@ pub struct ExperimentSummary {
     pub methods: Vec<MethodSummary>,
 }
 
-/// Reads the finished runs of `plan` under `out` and writes `summary.json` and `summary.md`.
-/// Only the plan's runs count (run files beyond its number of runs are left out); each must
+/// Reads the finished runs of `plan` under `out`, writes their per-run table `runs.csv` and,
+/// from the rows read back from it, `summary.json` and `summary.md`. Only the plan's runs count (run files beyond its number of runs are left out); each must
 /// have the plan's seeds, and the runs of a method must share their settings. Runs still
 /// missing make the summary partial, and it names them.
 pub fn write_summary(
@@ -101,6 +96,8 @@ pub fn write_summary(
     let mut seeds = Vec::new();
     let mut missing = Vec::new();
     let mut revisions = std::collections::BTreeSet::new();
+    let mut rows = Vec::new();
+    let mut seconds = Vec::new();
     for m in &plan.methods {
         let runs: Vec<RunRecord> = load_runs(out, plan.name, &m.name)?
             .into_iter()
@@ -137,8 +134,18 @@ pub fn write_summary(
                 .map(|i| (m.name.clone(), i)),
         );
         seeds.extend(runs.iter().map(|r| (m.name.clone(), r.id.run, r.id.seed)));
-        let seconds = runs.iter().map(|r| store::run_seconds(out, r)).sum();
-        methods.push(summarise(&m.name, &runs, m.paper, seconds));
+        seconds.push(runs.iter().map(|r| store::run_seconds(out, r)).sum::<f64>());
+        rows.extend(runs.iter().map(RunRow::of));
+    }
+    let dir = out.join(plan.name);
+    let rows = store::write_and_read_table(&dir.join(RUNS_CSV), &rows)?;
+    for (m, seconds) in plan.methods.iter().zip(seconds) {
+        methods.push(summarise(
+            &m.name,
+            &rows_named(&rows, &m.name),
+            m.paper,
+            seconds,
+        ));
     }
     let summary = ExperimentSummary {
         experiment: plan.name.to_string(),
@@ -152,7 +159,6 @@ pub fn write_summary(
         seeds,
         methods,
     };
-    let dir = out.join(plan.name);
     write_atomic(
         &dir.join("summary.json"),
         &serde_json::to_vec_pretty(&summary)?,
@@ -185,32 +191,35 @@ pub fn markdown(s: &ExperimentSummary, plan: &ExperimentPlan) -> String {
         md.push_str("**Quick reproduction**: fewer runs and episodes than the paper; the numbers are indicative only.\n\n");
     }
     md.push_str(&format!("Success: {}.\n\n", plan.success_rule));
-    md.push_str("| method | paper: successful runs | paper: mean episodes to first pass | ours: successful runs | ours: runs with a pass | ours: mean episodes to first pass (sd; min-max) | ours: final average reward |\n");
-    md.push_str("| --- | --- | --- | --- | --- | --- | --- |\n");
+    md.push_str("| method | paper: successful runs | paper: mean episodes to first pass | ours: successful runs | ours: runs with a pass | ours: mean episodes to first pass (sd; min-max) | ours: mean environment steps to first pass | ours: mean environment steps of learning | ours: final average reward |\n");
+    md.push_str("| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
     for m in &s.methods {
         let paper_runs = m
             .paper
             .successes
             .map_or("-".to_string(), |x| format!("{x}/{PAPER_RUNS}"));
-        let ours_first = match (m.mean_first_pass, m.sd_first_pass, m.range_first_pass) {
+        let n = &m.summary;
+        let ours_first = match (n.mean_first_pass, n.sd_first_pass, n.range_first_pass) {
             (Some(mean), Some(sd), Some((lo, hi))) => format!("{mean:.1} ({sd:.1}; {lo}-{hi})"),
             _ => "-".to_string(),
         };
         md.push_str(&format!(
-            "| {} | {} | {} | {}/{} | {}/{} | {} | {} |\n",
+            "| {} | {} | {} | {}/{} | {}/{} | {} | {} | {} | {} |\n",
             m.method,
             paper_runs,
             fmt_opt(m.paper.mean_first_pass, 1),
-            m.successes,
-            m.runs,
-            m.runs_with_a_pass,
-            m.runs,
+            n.successes,
+            n.runs,
+            n.runs_with_a_pass,
+            n.runs,
             ours_first,
-            fmt_opt(m.final_average_reward, 5),
+            fmt_opt(n.mean_steps_to_first_pass, 0),
+            fmt_opt(n.mean_learning_steps, 0),
+            fmt_opt(n.final_average_reward, 5),
         ));
     }
     md.push_str(&format!(
-        "\nMaster seed {}, git revision of the runs `{}`. Settings per method are in `summary.json`.\n",
+        "\nMaster seed {}, git revision of the runs `{}`. Settings per method are in `summary.json`; one row per run in `runs.csv`, from which these numbers are computed. Environment steps to the first pass count every learning episode up to and including the episode of the first pass.\n",
         s.master_seed, s.git_revision
     ));
     md

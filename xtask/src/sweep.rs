@@ -10,7 +10,8 @@ use bench_tasks::experiments::{
 use crate::RunContext;
 use crate::experiments::{ExperimentPlan, MethodPlan, Scale, custom_plan};
 use crate::store::write_atomic;
-use crate::summary::summarise;
+use crate::summary::{rows_named, summarise};
+use bench_tasks::experiments::table::{RUNS_CSV, RunRow};
 
 /// The grid.
 pub const ALPHAS: [f64; 4] = [2.0, 4.0, 8.0, 16.0];
@@ -58,7 +59,7 @@ pub fn sweep_plan(scale: &Scale) -> Result<ExperimentPlan> {
     )
 }
 
-/// Runs the sweep and writes `sweep/summary.md` (a share of the runs only runs them).
+/// Runs the sweep and writes `sweep/runs.csv` and, from its rows, `sweep/summary.md` (a share of the runs only runs them).
 pub fn sweep(ctx: &RunContext, scale: &Scale) -> Result<()> {
     let (out, seed) = (ctx.out.as_path(), ctx.master_seed);
     let plan = sweep_plan(scale)?;
@@ -85,10 +86,15 @@ pub fn sweep(ctx: &RunContext, scale: &Scale) -> Result<()> {
         plan.runs,
         plan.episodes
     );
+    let mut records = Vec::new();
     for m in &plan.methods {
-        let runs = crate::store::load_runs(out, plan.name, &m.name)?;
+        records.push(crate::store::load_runs(out, plan.name, &m.name)?);
+    }
+    let rows: Vec<RunRow> = records.iter().flatten().map(RunRow::of).collect();
+    let rows = crate::store::write_and_read_table(&out.join("sweep").join(RUNS_CSV), &rows)?;
+    for (m, runs) in plan.methods.iter().zip(&records) {
         let seconds = runs.iter().map(|r| crate::store::run_seconds(out, r)).sum();
-        let s = summarise(&m.name, &runs, m.paper, seconds);
+        let s = summarise(&m.name, &rows_named(&rows, &m.name), m.paper, seconds).summary;
         let (method, rest) = m.name.split_once("_alpha").unwrap_or((&m.name, ""));
         let (alpha, gamma) = rest.split_once("_gamma").unwrap_or((rest, ""));
         md.push_str(&format!(

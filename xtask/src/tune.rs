@@ -7,13 +7,14 @@
 //! times delta per sample, on top of the `faithful` profile; `--alphas`, `--dampings` and
 //! `--deltas` choose sub-grids), the schedule (`Halving`: round r runs every surviving
 //! candidate on the training runs 0..R_0 2^r, reusing the runs of earlier rounds, then keeps
-//! the better half), the score and the ranking (`TrainingScore`, `rank`: stable successes,
-//! then the mean episode of the first pass with a run without a pass counted as the episode
-//! budget, then the final reward, then the place in the grid). A stable success
-//! (`stable_success`) is a success whose leaf coefficients Theta (or the flat policy's theta)
-//! never exceeded `THETA_BOUND` in absolute value: a policy whose coefficients run away has
-//! saturated, and the protocol asks for bounded ones. The grid and the schedule are the same
-//! for every method, so every method spends exactly the same number of learning episodes.
+//! the better half), the score and the ranking (`TrainingScore`, `rank`: successes, the
+//! paper's test and the one definition, then the mean episode of the first pass with a run
+//! without a pass counted as the episode budget, then the final reward, then the place in the
+//! grid). Runs whose leaf coefficients Theta (or the flat policy's theta) exceeded
+//! `THETA_BOUND` are reported (runaway), not ranked on. The grid and the schedule are the
+//! same for every method, so every method spends exactly the same number of learning
+//! episodes. `--protocol` takes the pre-registered grid, in which the step rule is an axis
+//! (`protocol_axes`), and budget of `docs/protocol.md`.
 //! This file holds the command line, the step rule of the candidates, the run files and the
 //! records.
 //!
@@ -91,6 +92,78 @@ pub struct TuneArgs {
     /// The grid's deltas per sample (comma-separated; default: `GRID_DELTAS`).
     #[arg(long, value_delimiter = ',', num_args = 1..)]
     deltas: Vec<f64>,
+    /// The pre-registered protocol's tuning (`docs/protocol.md`): its grid, whose step rule
+    /// is an axis (`protocol_axes`), and its budget (`PROTOCOL_FIRST_RUNS` first-round runs,
+    /// `PROTOCOL_ROUNDS` rounds, the experiment's training episodes, no held-out runs:
+    /// the sealed seeds judge the choice). Refused beside the grid and budget flags.
+    #[arg(long, conflicts_with_all = ["runs", "rounds", "episodes", "held_out", "held_out_episodes", "quick", "alphas", "step", "dampings", "caps", "deltas"])]
+    protocol: bool,
+}
+
+/// The protocol's training runs per candidate in round 0.
+pub const PROTOCOL_FIRST_RUNS: usize = 4;
+/// The protocol's rounds of halving.
+pub const PROTOCOL_ROUNDS: usize = 3;
+
+/// The protocol's training episodes per run of `experiment` (those of the earlier tunings:
+/// Table 1 150, Table 2 300, Table 4 100).
+pub fn protocol_episodes(experiment: Experiment) -> usize {
+    match experiment {
+        Experiment::Table1 => 150,
+        Experiment::Table2 => 300,
+        Experiment::Table4 => 100,
+    }
+}
+
+/// The protocol's grid of `experiment`, one sub-grid per step rule (the rule is an axis, so
+/// each method chooses its own): for Tables 1 and 2 the Fisher-normalised step over alpha
+/// {0.3, 1, 3} x eps {1e-4, 1e-2} x delta {0.01, 0.1} and the plain step over alpha {1e4,
+/// 3e4, 1e5} at delta 0.01 (15 candidates); for Table 4 the Fisher-normalised step over alpha
+/// {0.1, 0.3} x eps {1e-2, 1e-1} at delta 0.01 and the plain step over alpha {3e3, 1e4, 3e4,
+/// 1e5} at delta 0.01 (8 candidates). `docs/protocol.md` lists the same grids.
+pub fn protocol_axes(experiment: Experiment) -> Vec<Axes> {
+    let axes = |step, alphas: &[f64], dampings: &[f64], deltas: &[f64]| Axes {
+        step,
+        values: GridAxes {
+            alphas: alphas.to_vec(),
+            dampings: dampings.to_vec(),
+            caps: vec![0.0],
+            deltas: deltas.to_vec(),
+        },
+    };
+    match experiment {
+        Experiment::Table1 | Experiment::Table2 => vec![
+            axes(
+                StepRule::Fisher,
+                &[0.3, 1.0, 3.0],
+                &[1e-4, 1e-2],
+                &[0.01, 0.1],
+            ),
+            axes(StepRule::Plain, &[1e4, 3e4, 1e5], &[0.0], &[0.01]),
+        ],
+        Experiment::Table4 => vec![
+            axes(StepRule::Fisher, &[0.1, 0.3], &[1e-2, 1e-1], &[0.01]),
+            axes(StepRule::Plain, &[3e3, 1e4, 3e4, 1e5], &[0.0], &[0.01]),
+        ],
+    }
+}
+
+/// The line of `tune.md` (and of `docs/protocol.md`) that states a grid.
+pub fn grid_line(axes: &[Axes]) -> String {
+    axes.iter()
+        .map(|a| {
+            let mut parts = vec![format!("alpha in {:?}", a.values.alphas)];
+            if a.step == StepRule::Capped {
+                parts.push(format!("Fisher length cap in {:?}", a.values.caps));
+            }
+            if a.step.has_damping() {
+                parts.push(format!("damping eps in {:?}", a.values.dampings));
+            }
+            parts.push(format!("delta per sample in {:?}", a.values.deltas));
+            format!("{} step: {}", a.step.name(), parts.join(" x "))
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The axes of a grid: the step rule of every candidate, and the library's values
@@ -330,8 +403,10 @@ pub struct TuneRecord {
     pub experiment: Experiment,
     /// The profile the grid modifies.
     pub profile: Profile,
-    /// The grid's axes.
-    pub axes: Axes,
+    /// The grid's axes: one sub-grid per step rule.
+    pub axes: Vec<Axes>,
+    /// Whether the grid and budget are the pre-registered protocol's.
+    pub protocol: bool,
     /// The declared grid.
     pub grid: Vec<Candidate>,
     /// Training runs per candidate in round 0.
@@ -359,17 +434,27 @@ pub struct TuneRecord {
 /// Runs (or resumes) the tuning.
 pub fn run(args: &TuneArgs) -> Result<()> {
     let experiment = args.experiment;
-    let episodes = args.episodes.unwrap_or(if args.quick {
-        experiment.quick_scale().episodes
+    let episodes = if args.protocol {
+        protocol_episodes(experiment)
     } else {
-        experiment.full_scale().episodes
-    });
-    let (first_runs, rounds) = if args.quick {
+        args.episodes.unwrap_or(if args.quick {
+            experiment.quick_scale().episodes
+        } else {
+            experiment.full_scale().episodes
+        })
+    };
+    let (first_runs, rounds) = if args.protocol {
+        (PROTOCOL_FIRST_RUNS, PROTOCOL_ROUNDS)
+    } else if args.quick {
         (1, 2)
     } else {
         (args.runs, args.rounds)
     };
-    let held_out = args.held_out.unwrap_or(if args.quick { 3 } else { 10 });
+    let held_out = if args.protocol {
+        0
+    } else {
+        args.held_out.unwrap_or(if args.quick { 3 } else { 10 })
+    };
     let held_out_episodes = args.held_out_episodes.unwrap_or(if args.quick {
         experiment.quick_scale().episodes
     } else {
@@ -378,7 +463,11 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     if first_runs == 0 || rounds == 0 || episodes == 0 || held_out_episodes == 0 {
         bail!("--runs, --rounds, --episodes and --held-out-episodes must be at least 1");
     }
-    let axes = Axes::from_args(args)?;
+    let axes = if args.protocol {
+        protocol_axes(experiment)
+    } else {
+        vec![Axes::from_args(args)?]
+    };
     let ctx = crate::context(
         &crate::OutputArgs {
             out: args.output.out.join("tune"),
@@ -388,7 +477,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         false,
     )?;
     let out = ctx.out.clone();
-    let grid = Candidate::grid(&axes);
+    let grid: Vec<Candidate> = axes.iter().flat_map(Candidate::grid).collect();
     let methods: Vec<Method> = experiment.entries().iter().map(|e| e.method).collect();
     let physics = grid
         .first()
@@ -518,6 +607,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         experiment,
         profile: TUNING_PROFILE,
         axes,
+        protocol: args.protocol,
         grid,
         first_round_runs: first_runs,
         rounds,
@@ -642,23 +732,24 @@ fn held_out_summary(runs: &[RunRecord], policy: PolicyForm, seed: u64) -> Result
 
 fn markdown(record: &TuneRecord) -> String {
     let mut s = format!(
-        "# Tuning {} (profile {})\n\nGrid: alpha in {:?} ({} step){} x damping eps in {:?} x delta per sample in {:?}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per training run: {} learning episodes per method; held-out runs of {} episodes. A run whose max |Theta| exceeds {} counts as unsuccessful (runaway). Master seed {}, git revision `{}`.\n",
+        "# Tuning {} (profile {}{})\n\nGrid: {}; {} training runs per candidate in round 0, doubled each round, {} rounds of halving, {} episodes per training run: {} learning episodes per method; {}. Candidates are ranked on the paper's success (the test after learning), then the mean first pass; a run whose max |Theta| exceeds {} is reported as runaway, not ranked on. Master seed {}, git revision `{}`.\n",
         record.experiment.name(),
         record.profile.name(),
-        record.axes.values.alphas,
-        record.axes.step.name(),
-        if record.axes.step == StepRule::Capped {
-            format!(" x Fisher length cap in {:?}", record.axes.values.caps)
+        if record.protocol {
+            ", the pre-registered protocol"
         } else {
-            String::new()
+            ""
         },
-        record.axes.values.dampings,
-        record.axes.values.deltas,
+        grid_line(&record.axes),
         record.first_round_runs,
         record.rounds,
         record.episodes,
         record.budget_episodes,
-        record.held_out_episodes,
+        if record.methods.iter().any(|m| m.held_out.is_some()) {
+            format!("held-out runs of {} episodes", record.held_out_episodes)
+        } else {
+            "no held-out runs".to_string()
+        },
         THETA_BOUND,
         record.master_seed,
         record.git_revision,

@@ -116,7 +116,9 @@ pub enum StatisticsError {
     },
     /// A verdict rule out of range: alpha in (0, 1/2) and a margin around 1/2 inside (0, 1)
     /// are needed.
-    #[error("the verdict rule needs alpha in (0, 1/2) and low < 1/2 < high inside (0, 1); got alpha {alpha}, margin [{low}, {high}]")]
+    #[error(
+        "the verdict rule needs alpha in (0, 1/2) and low < 1/2 < high inside (0, 1); got alpha {alpha}, margin [{low}, {high}]"
+    )]
     InvalidVerdictRule {
         /// The family-wise error rate given.
         alpha: f64,

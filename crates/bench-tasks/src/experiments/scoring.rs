@@ -155,8 +155,10 @@ pub fn episodes_since_contact(episodes: &[EpisodeRecord]) -> Vec<usize> {
 }
 
 /// One method's runs in plain numbers, as the summaries of a reproduction show them beside
-/// the paper's.
+/// the paper's. The per-run table's [`summary`](super::table::summary) gives the same numbers
+/// from the table's rows.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Summary {
     /// Runs.
     pub runs: usize,
@@ -173,6 +175,11 @@ pub struct Summary {
     pub range_first_pass: Option<(usize, usize)>,
     /// The mean over runs of [`final_average_reward`].
     pub final_average_reward: Option<f64>,
+    /// Mean environment steps to the first pass (up to and including its episode) over the
+    /// runs with a pass.
+    pub mean_steps_to_first_pass: Option<f64>,
+    /// Mean environment steps of learning over the runs.
+    pub mean_learning_steps: Option<f64>,
 }
 
 impl Summary {
@@ -192,6 +199,15 @@ impl Summary {
             .iter()
             .filter_map(|r| final_average_reward(&r.as_ref().episodes))
             .collect();
+        let steps = |e: &[EpisodeRecord]| e.iter().map(|e| e.steps as u64).sum::<u64>() as f64;
+        let to_first: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| {
+                let o = r.as_ref();
+                o.first_pass.and_then(|f| o.episodes.get(..=f)).map(steps)
+            })
+            .collect();
+        let learning: Vec<f64> = runs.iter().map(|r| steps(&r.as_ref().episodes)).collect();
         Summary {
             runs: runs.len(),
             successes: runs.iter().filter(|r| r.as_ref().success).count(),
@@ -201,6 +217,8 @@ impl Summary {
             range_first_pass: range,
             final_average_reward: (!finals.is_empty())
                 .then(|| finals.iter().sum::<f64>() / finals.len() as f64),
+            mean_steps_to_first_pass: (!to_first.is_empty()).then(|| self::mean(&to_first)),
+            mean_learning_steps: (!learning.is_empty()).then(|| self::mean(&learning)),
         }
     }
 }

@@ -42,13 +42,15 @@
 //! # Ok::<(), bench_tasks::experiments::table::TableError>(())
 //! ```
 
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use super::record::RunRecord;
 use super::scoring::{
-    RunResult, THETA_BOUND, final_average_reward, max_leaf_coefficient, within_theta_bound,
+    RunResult, Summary, THETA_BOUND, final_average_reward, max_leaf_coefficient, within_theta_bound,
 };
 use super::{Experiment, Method, MethodSettings, PolicyForm};
+use crate::statistics::{Bootstrap, Interval, Pairing, StatisticsError, interquartile_mean, mean};
 
 /// The file name of a directory's per-run table.
 pub const RUNS_CSV: &str = "runs.csv";
@@ -146,7 +148,13 @@ impl RunRow {
                 .episodes
                 .iter()
                 .flat_map(|e| e.theta.iter())
-                .map(|v| if v.is_finite() { v.abs() } else { f64::INFINITY })
+                .map(|v| {
+                    if v.is_finite() {
+                        v.abs()
+                    } else {
+                        f64::INFINITY
+                    }
+                })
                 .fold(0.0, f64::max)
         });
         let steps = |episodes: &[nac::EpisodeRecord]| episodes.iter().map(|e| e.steps as u64).sum();
@@ -266,7 +274,7 @@ pub fn read_csv(bytes: &[u8]) -> Result<Vec<RunRow>, TableError> {
             }
             (Some(_), None) | (None, Some(_)) => {
                 return Err(bad(
-                    "a first pass needs its steps, and steps a first pass".to_string(),
+                    "a first pass needs its steps, and steps a first pass".to_string()
                 ));
             }
             _ => {}
@@ -274,8 +282,10 @@ pub fn read_csv(bytes: &[u8]) -> Result<Vec<RunRow>, TableError> {
         if row.max_abs_theta.is_nan() || row.max_abs_theta < 0.0 {
             return Err(bad(format!("max |Theta| = {}", row.max_abs_theta)));
         }
-        if row.max_abs_theta > THETA_BOUND && row.bounded
-            && MethodSettings::paper(row.method).policy != PolicyForm::Flat4 {
+        if row.max_abs_theta > THETA_BOUND
+            && row.bounded
+            && MethodSettings::paper(row.method).policy != PolicyForm::Flat4
+        {
             return Err(bad(format!(
                 "bounded, but max |Theta| = {} exceeds {THETA_BOUND}",
                 row.max_abs_theta
@@ -284,6 +294,91 @@ pub fn read_csv(bytes: &[u8]) -> Result<Vec<RunRow>, TableError> {
         rows.push(row);
     }
     Ok(rows)
+}
+
+/// The summary of one method's rows: the numbers [`Summary::of`] gives from its run
+/// records.
+pub fn summary(rows: &[&RunRow]) -> Summary {
+    let firsts: Vec<usize> = rows.iter().filter_map(|r| r.first_pass).collect();
+    let n = firsts.len() as f64;
+    let mean_first = (!firsts.is_empty()).then(|| firsts.iter().sum::<usize>() as f64 / n);
+    let sd = mean_first
+        .map(|m| (firsts.iter().map(|&f| (f as f64 - m).powi(2)).sum::<f64>() / n).sqrt());
+    let finals: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.final_reward_per_step)
+        .collect();
+    let to_first: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.steps_to_first_pass.map(|s| s as f64))
+        .collect();
+    let learning: Vec<f64> = rows.iter().map(|r| r.learning_steps as f64).collect();
+    Summary {
+        runs: rows.len(),
+        successes: rows.iter().filter(|r| r.success).count(),
+        runs_with_a_pass: firsts.len(),
+        mean_first_pass: mean_first,
+        sd_first_pass: sd,
+        range_first_pass: firsts
+            .iter()
+            .min()
+            .copied()
+            .zip(firsts.iter().max().copied()),
+        final_average_reward: (!finals.is_empty())
+            .then(|| finals.iter().sum::<f64>() / finals.len() as f64),
+        mean_steps_to_first_pass: (!to_first.is_empty()).then(|| mean(&to_first)),
+        mean_learning_steps: (!learning.is_empty()).then(|| mean(&learning)),
+    }
+}
+
+/// The environment steps to the first pass of one method's rows (the runs with a pass), with
+/// the bootstrap intervals of their mean and interquartile mean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepsSummary {
+    /// Runs with a pass.
+    pub runs_with_a_pass: usize,
+    /// The mean steps to the first pass, with its bootstrap interval.
+    pub mean: Option<Interval>,
+    /// The interquartile mean, with its bootstrap interval.
+    pub iqm: Option<Interval>,
+}
+
+impl StepsSummary {
+    /// The steps of `rows`; the bootstrap draws from `rng`, the mean's resamples first.
+    pub fn of<R: Rng + ?Sized>(
+        rows: &[&RunRow],
+        bootstrap: &Bootstrap,
+        rng: &mut R,
+    ) -> Result<StepsSummary, StatisticsError> {
+        let steps: Vec<f64> = rows
+            .iter()
+            .filter_map(|r| r.steps_to_first_pass.map(|s| s as f64))
+            .collect();
+        if steps.is_empty() {
+            return Ok(StepsSummary {
+                runs_with_a_pass: 0,
+                mean: None,
+                iqm: None,
+            });
+        }
+        Ok(StepsSummary {
+            runs_with_a_pass: steps.len(),
+            mean: Some(bootstrap.interval(&[&steps], mean, rng)?),
+            iqm: Some(bootstrap.interval(&[&steps], interquartile_mean, rng)?),
+        })
+    }
+}
+
+/// How the runs of two methods are related: [`Pairing::Paired`] where run i of each has the
+/// same seed for every i (the experiments draw a run's seed from the master seed and the run
+/// index, not the method), otherwise [`Pairing::Independent`].
+pub fn pairing(x: &[&RunRow], y: &[&RunRow]) -> Pairing {
+    let paired = x.len() == y.len() && x.iter().zip(y).all(|(a, b)| a.seed == b.seed);
+    if paired {
+        Pairing::Paired
+    } else {
+        Pairing::Independent
+    }
 }
 
 /// The rows of `method` (any variant and study) in `rows`, by run index.
@@ -335,9 +430,18 @@ mod tests {
     #[test]
     fn a_table_that_contradicts_itself_is_refused() {
         let cases: Vec<(Box<dyn Fn(&mut RunRow)>, &str)> = vec![
-            (Box::new(|r| r.first_pass = Some(100)), "first pass in episode 100"),
-            (Box::new(|r| r.steps_to_first_pass = Some(2_000_000)), "steps of learning"),
-            (Box::new(|r| r.steps_to_first_pass = None), "needs its steps"),
+            (
+                Box::new(|r| r.first_pass = Some(100)),
+                "first pass in episode 100",
+            ),
+            (
+                Box::new(|r| r.steps_to_first_pass = Some(2_000_000)),
+                "steps of learning",
+            ),
+            (
+                Box::new(|r| r.steps_to_first_pass = None),
+                "needs its steps",
+            ),
             (Box::new(|r| r.max_abs_theta = f64::NAN), "max |Theta|"),
             (Box::new(|r| r.bounded = true), "bounded, but"),
         ];
@@ -362,7 +466,11 @@ mod tests {
         // Success is worth the budget plus one; the earliness 100 - 12 follows.
         assert_eq!(r.score(Reading::Test), 101.0 + 88.0);
         assert_eq!(r.score(Reading::Bounded), 88.0);
-        let calm = RunRow { bounded: true, max_abs_theta: 10.0, ..row() };
+        let calm = RunRow {
+            bounded: true,
+            max_abs_theta: 10.0,
+            ..row()
+        };
         assert_eq!(calm.score(Reading::Test), calm.score(Reading::Bounded));
     }
 }

@@ -34,9 +34,7 @@
 //! # Ok::<(), bench_tasks::statistics::StatisticsError>(())
 //! ```
 
-use crate::statistics::{
-    Interval, Pairing, StatisticsError, probability_of_improvement_interval,
-};
+use crate::statistics::{Interval, Pairing, StatisticsError, probability_of_improvement_interval};
 
 /// The family-wise error rate of the verdicts.
 pub const FAMILY_ALPHA: f64 = 0.05;
@@ -181,16 +179,21 @@ pub fn judge(
     let mut p_difference = Vec::with_capacity(m);
     let mut p_equivalence = Vec::with_capacity(m);
     for c in family.iter().flatten() {
-        let interval = |confidence| probability_of_improvement_interval(c.x, c.y, c.pairing, confidence);
+        let interval =
+            |confidence| probability_of_improvement_interval(c.x, c.y, c.pairing, confidence);
         // Errors surface once, here, and not inside the searches.
         interval(1.0 - rule.alpha)?;
-        p_difference.push(smallest_level(|a| {
-            interval(1.0 - a).is_ok_and(|i| i.low > 0.5 || i.high < 0.5)
-        }, 1.0));
-        p_equivalence.push(smallest_level(|a| {
-            interval(1.0 - 2.0 * a)
-                .is_ok_and(|i| i.low > rule.margin_low && i.high < rule.margin_high)
-        }, 0.5));
+        p_difference.push(smallest_level(
+            |a| interval(1.0 - a).is_ok_and(|i| i.low > 0.5 || i.high < 0.5),
+            1.0,
+        ));
+        p_equivalence.push(smallest_level(
+            |a| {
+                interval(1.0 - 2.0 * a)
+                    .is_ok_and(|i| i.low > rule.margin_low && i.high < rule.margin_high)
+            },
+            0.5,
+        ));
     }
     let holm_difference = holm(&p_difference);
     let holm_equivalence = holm(&p_equivalence);
@@ -199,9 +202,14 @@ pub fn judge(
         .iter()
         .map(|c| {
             let Some(c) = c else { return Ok(None) };
-            let interval = probability_of_improvement_interval(c.x, c.y, c.pairing, 1.0 - rule.alpha)?;
-            let simultaneous =
-                probability_of_improvement_interval(c.x, c.y, c.pairing, 1.0 - rule.alpha / m as f64)?;
+            let interval =
+                probability_of_improvement_interval(c.x, c.y, c.pairing, 1.0 - rule.alpha)?;
+            let simultaneous = probability_of_improvement_interval(
+                c.x,
+                c.y,
+                c.pairing,
+                1.0 - rule.alpha / m as f64,
+            )?;
             let verdict = if holm_difference[k] <= rule.alpha && interval.estimate != 0.5 {
                 if interval.estimate > 0.5 {
                     Verdict::Better
@@ -351,8 +359,15 @@ mod tests {
         let x = scores([5, 7, 8, 9, 11, 12, 13, 15, 16, 18]);
         let y = scores([1, 2, 4, 6, 7, 9, 10, 10, 12, 14]);
         let rule = VerdictRule::default();
-        let j = judge(&[Some(Comparison { x: &x, y: &y, pairing: Pairing::Independent })], &rule)
-            .unwrap()[0]
+        let j = judge(
+            &[Some(Comparison {
+                x: &x,
+                y: &y,
+                pairing: Pairing::Independent,
+            })],
+            &rule,
+        )
+        .unwrap()[0]
             .unwrap();
         // The interval at 1 - p just touches 1/2: slightly narrower excludes it, wider not.
         let at = |c| probability_of_improvement_interval(&x, &y, Pairing::Independent, c).unwrap();
@@ -373,10 +388,26 @@ mod tests {
         let few_a = scores([3, 5, 9]);
         let few_b = scores([2, 6, 8]);
         let family = [
-            Some(Comparison { x: &up, y: &down, pairing: Pairing::Paired }),
-            Some(Comparison { x: &down, y: &up, pairing: Pairing::Paired }),
-            Some(Comparison { x: &same, y: &same, pairing: Pairing::Independent }),
-            Some(Comparison { x: &few_a, y: &few_b, pairing: Pairing::Independent }),
+            Some(Comparison {
+                x: &up,
+                y: &down,
+                pairing: Pairing::Paired,
+            }),
+            Some(Comparison {
+                x: &down,
+                y: &up,
+                pairing: Pairing::Paired,
+            }),
+            Some(Comparison {
+                x: &same,
+                y: &same,
+                pairing: Pairing::Independent,
+            }),
+            Some(Comparison {
+                x: &few_a,
+                y: &few_b,
+                pairing: Pairing::Independent,
+            }),
             None,
         ];
         let j = judge(&family, &rule).unwrap();
@@ -411,8 +442,15 @@ mod tests {
         let mut shift = 0.0;
         let (x, p) = loop {
             let x: Vec<f64> = (0..20).map(|i| f64::from(i) + shift).collect();
-            let j = judge(&[Some(Comparison { x: &x, y: &y, pairing: Pairing::Independent })], &rule)
-                .unwrap()[0]
+            let j = judge(
+                &[Some(Comparison {
+                    x: &x,
+                    y: &y,
+                    pairing: Pairing::Independent,
+                })],
+                &rule,
+            )
+            .unwrap()[0]
                 .unwrap();
             if j.verdict == Verdict::Better {
                 break (x, j.p_difference);
@@ -422,9 +460,21 @@ mod tests {
         assert!(p <= 0.05 && p > 0.05 / 3.0, "p = {p} at shift {shift}");
         let flat = scores(0..20);
         let family = [
-            Some(Comparison { x: &x, y: &y, pairing: Pairing::Independent }),
-            Some(Comparison { x: &flat, y: &flat, pairing: Pairing::Independent }),
-            Some(Comparison { x: &flat, y: &flat, pairing: Pairing::Independent }),
+            Some(Comparison {
+                x: &x,
+                y: &y,
+                pairing: Pairing::Independent,
+            }),
+            Some(Comparison {
+                x: &flat,
+                y: &flat,
+                pairing: Pairing::Independent,
+            }),
+            Some(Comparison {
+                x: &flat,
+                y: &flat,
+                pairing: Pairing::Independent,
+            }),
         ];
         let j = judge(&family, &rule).unwrap();
         assert_eq!(j[0].unwrap().verdict, Verdict::Inconclusive);
@@ -435,10 +485,22 @@ mod tests {
     fn bad_rules_and_samples_are_refused() {
         let x = scores([1, 2]);
         for rule in [
-            VerdictRule { alpha: 0.0, ..VerdictRule::default() },
-            VerdictRule { alpha: f64::NAN, ..VerdictRule::default() },
-            VerdictRule { margin_low: 0.5, ..VerdictRule::default() },
-            VerdictRule { margin_high: 1.0, ..VerdictRule::default() },
+            VerdictRule {
+                alpha: 0.0,
+                ..VerdictRule::default()
+            },
+            VerdictRule {
+                alpha: f64::NAN,
+                ..VerdictRule::default()
+            },
+            VerdictRule {
+                margin_low: 0.5,
+                ..VerdictRule::default()
+            },
+            VerdictRule {
+                margin_high: 1.0,
+                ..VerdictRule::default()
+            },
         ] {
             assert!(matches!(
                 judge(&[], &rule),
@@ -446,15 +508,27 @@ mod tests {
             ));
         }
         let nan = [f64::NAN, 1.0];
-        assert!(judge(
-            &[Some(Comparison { x: &x, y: &nan, pairing: Pairing::Independent })],
-            &VerdictRule::default()
-        )
-        .is_err());
-        assert!(judge(
-            &[Some(Comparison { x: &x, y: &x[..1], pairing: Pairing::Paired })],
-            &VerdictRule::default()
-        )
-        .is_err());
+        assert!(
+            judge(
+                &[Some(Comparison {
+                    x: &x,
+                    y: &nan,
+                    pairing: Pairing::Independent
+                })],
+                &VerdictRule::default()
+            )
+            .is_err()
+        );
+        assert!(
+            judge(
+                &[Some(Comparison {
+                    x: &x,
+                    y: &x[..1],
+                    pairing: Pairing::Paired
+                })],
+                &VerdictRule::default()
+            )
+            .is_err()
+        );
     }
 }
