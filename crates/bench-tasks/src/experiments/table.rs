@@ -429,7 +429,8 @@ mod tests {
 
     #[test]
     fn a_table_that_contradicts_itself_is_refused() {
-        let cases: Vec<(Box<dyn Fn(&mut RunRow)>, &str)> = vec![
+        type Edit = Box<dyn Fn(&mut RunRow)>;
+        let cases: Vec<(Edit, &str)> = vec![
             (
                 Box::new(|r| r.first_pass = Some(100)),
                 "first pass in episode 100",
