@@ -25,7 +25,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use bench_tasks::experiments::{Experiment, PAPER_RUNS, Profile};
+use bench_tasks::experiments::{Experiment, PAPER_RUNS, Profile, SEALED_MASTER_SEED};
 use experiments::{ExperimentPlan, Scale};
 use resume::Found;
 use store::Shard;
@@ -73,6 +73,10 @@ pub(crate) struct OutputArgs {
     /// Slurm array task, the task's share of the array; otherwise every run).
     #[arg(long)]
     pub shard: Option<Shard>,
+    /// Run on the sealed master seed of docs/protocol.md (`SEALED_MASTER_SEED`, 2028), which
+    /// is refused without this flag; only from a clean working tree.
+    #[arg(long)]
+    pub sealed: bool,
 }
 
 /// The settings every method starts from: a profile and the overrides on top of it. Shared
@@ -304,7 +308,9 @@ pub(crate) fn context(
         jobs,
         ref out,
         shard,
+        sealed,
     } = *output;
+    check_sealed(master_seed, sealed, &summary::git_revision())?;
     let env = cluster::process_environment;
     let mut from_slurm = Vec::new();
     let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -348,6 +354,24 @@ pub(crate) fn context(
         recompute,
         any_revision,
     })
+}
+
+/// The guard of the sealed seed set: master seed `SEALED_MASTER_SEED` only with `--sealed`,
+/// `--sealed` only with that seed, and only by a clean committed revision (`revision` without
+/// `-dirty`), so that no sealed run is computed by accident or by code that is not on record.
+fn check_sealed(master_seed: u64, sealed: bool, revision: &str) -> Result<()> {
+    match (master_seed == SEALED_MASTER_SEED, sealed) {
+        (true, false) => bail!(
+            "master seed {SEALED_MASTER_SEED} is the sealed seed set of docs/protocol.md, used once for the verdicts: give --sealed to run on it"
+        ),
+        (false, true) => bail!(
+            "--sealed runs on the sealed master seed {SEALED_MASTER_SEED} only, not {master_seed}"
+        ),
+        (true, true) if revision.ends_with("-dirty") || revision == "unknown" => bail!(
+            "the sealed runs must be computed by a clean committed revision; the working tree is {revision}: commit first"
+        ),
+        _ => Ok(()),
+    }
 }
 
 /// Creates `out` and writes and removes a probe file in it, so that an unwritable output
@@ -646,4 +670,27 @@ fn report(
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sealed_seed_needs_the_flag_and_a_clean_tree() {
+        let e = check_sealed(SEALED_MASTER_SEED, false, "abc").unwrap_err();
+        assert!(e.to_string().contains("give --sealed"), "{e}");
+        let e = check_sealed(2026, true, "abc").unwrap_err();
+        assert!(
+            e.to_string().contains("sealed master seed 2028 only"),
+            "{e}"
+        );
+        for revision in ["abc-dirty", "unknown"] {
+            let e = check_sealed(SEALED_MASTER_SEED, true, revision).unwrap_err();
+            assert!(e.to_string().contains("clean committed revision"), "{e}");
+        }
+        check_sealed(SEALED_MASTER_SEED, true, "abc").unwrap();
+        check_sealed(2026, false, "abc-dirty").unwrap();
+        check_sealed(2027, false, "abc").unwrap();
+    }
 }

@@ -433,6 +433,11 @@ pub struct TuneRecord {
 
 /// Runs (or resumes) the tuning.
 pub fn run(args: &TuneArgs) -> Result<()> {
+    if args.output.sealed {
+        bail!(
+            "the tuning runs on training seeds only; the sealed seed set judges its choice afterwards (docs/protocol.md)"
+        );
+    }
     let experiment = args.experiment;
     let episodes = if args.protocol {
         protocol_episodes(experiment)
@@ -920,6 +925,64 @@ mod tests {
             &["--alphas", "0.1,0.1"],
         ] {
             assert!(parse(bad).is_err(), "{bad:?} was accepted");
+        }
+    }
+
+    #[test]
+    fn the_protocol_document_states_the_grids_and_budget_the_command_runs() {
+        let doc = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/protocol.md"),
+        )
+        .unwrap();
+        for (experiment, candidates) in [
+            (Experiment::Table1, 15),
+            (Experiment::Table2, 15),
+            (Experiment::Table4, 8),
+        ] {
+            let axes = protocol_axes(experiment);
+            let line = grid_line(&axes);
+            assert!(doc.contains(&line), "docs/protocol.md lacks {line:?}");
+            let grid: Vec<Candidate> = axes.iter().flat_map(Candidate::grid).collect();
+            assert_eq!(grid.len(), candidates, "{}", experiment.name());
+            // Every point is a distinct run directory, and each rule's points carry it.
+            let mut names: Vec<String> = grid.iter().map(|c| c.variant()).collect();
+            names.sort();
+            names.dedup();
+            assert_eq!(names.len(), candidates);
+            assert!(grid.iter().any(|c| c.step == StepRule::Plain));
+            assert!(grid.iter().any(|c| c.step == StepRule::Fisher));
+        }
+        assert!(doc.contains(&format!(
+            "**{PROTOCOL_FIRST_RUNS} training runs per candidate in round 0**"
+        )));
+        assert!(doc.contains(&format!("**{PROTOCOL_ROUNDS} rounds**")));
+        for (e, episodes) in [
+            (Experiment::Table1, 150),
+            (Experiment::Table2, 300),
+            (Experiment::Table4, 100),
+        ] {
+            assert_eq!(protocol_episodes(e), episodes);
+        }
+        // The protocol's flag refuses the grid and budget flags beside it.
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            tune: TuneArgs,
+        }
+        assert!(Cli::try_parse_from(["tune", "table1", "--protocol"]).is_ok());
+        for flag in [
+            &["--runs", "2"][..],
+            &["--alphas", "1"],
+            &["--step", "plain"],
+            &["--quick"],
+        ] {
+            let mut args = vec!["tune", "table1", "--protocol"];
+            args.extend_from_slice(flag);
+            assert!(
+                Cli::try_parse_from(args).is_err(),
+                "{flag:?} beside --protocol"
+            );
         }
     }
 

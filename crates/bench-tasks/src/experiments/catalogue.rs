@@ -132,6 +132,17 @@ impl Scale {
 /// experiment's, so that its runs never share seeds with a table's).
 pub const SWEEP_SEED_STREAM: u64 = 7 << 32;
 
+/// The master seed of the sealed seed set (`docs/protocol.md`): the seeds of the final
+/// verdicts, used once, after the protocol's tuning. 2026 and 2027 are validation sets.
+pub const SEALED_MASTER_SEED: u64 = 2028;
+
+/// The seed stream of the reuse study (store size K and iterations M on Tables 1 and 4).
+pub const REUSE_SEED_STREAM: u64 = 9 << 32;
+
+/// The seed stream of the study of Table 4's mechanism (the flat policy's alpha, the
+/// split-half agreement of eta, saturation).
+pub const MECHANISM_SEED_STREAM: u64 = 10 << 32;
+
 /// The seed stream of the training runs of `cargo xtask tune`: apart from every experiment's,
 /// so that the constants are chosen on seeds the tables (the held-out evaluation) never use.
 pub const TUNE_SEED_STREAM: u64 = 8 << 32;
@@ -431,6 +442,8 @@ mod tests {
         let mut streams: Vec<u64> = Experiment::ALL.iter().map(|e| e.seed_stream()).collect();
         streams.push(SWEEP_SEED_STREAM);
         streams.push(TUNE_SEED_STREAM);
+        streams.push(REUSE_SEED_STREAM);
+        streams.push(MECHANISM_SEED_STREAM);
         streams.sort();
         for pair in streams.windows(2) {
             assert!(pair[1] - pair[0] >= 1 << 20);

@@ -27,8 +27,9 @@ pub mod table;
 pub mod verdict;
 
 pub use catalogue::{
-    Claim, Entry, Experiment, FigureRun, HEADLINE_RUNS, Method, PAPER_RUNS, PaperResult,
-    SWEEP_SEED_STREAM, Scale, TUNE_SEED_STREAM, run_seed,
+    Claim, Entry, Experiment, FigureRun, HEADLINE_RUNS, MECHANISM_SEED_STREAM, Method, PAPER_RUNS,
+    PaperResult, REUSE_SEED_STREAM, SEALED_MASTER_SEED, SWEEP_SEED_STREAM, Scale, TUNE_SEED_STREAM,
+    run_seed,
 };
 pub use diagnostics::{layer_of_block, max_abs_leaf_coefficient};
 pub use runner::{ExperimentError, RunOutcome, RunStart, run, run_start};
