@@ -12,6 +12,7 @@ mod plots;
 mod replay;
 mod resume;
 mod store;
+mod study;
 mod summary;
 mod sweep;
 mod test_suite;
@@ -204,6 +205,15 @@ enum Command {
         #[arg(long)]
         any_revision: bool,
     },
+    /// The studies of docs/protocol.md: off-NAC's store size K and iterations M (reuse), or
+    /// the flat policy's step on Table 4's task (mechanism).
+    Study {
+        /// Which study.
+        #[arg(value_enum)]
+        which: study::Which,
+        #[command(flatten)]
+        args: RunArgs,
+    },
     /// Sweep alpha and gamma for off-NAC and on-NAC on Table 1's task.
     Sweep {
         #[command(flatten)]
@@ -244,6 +254,7 @@ fn main() -> Result<()> {
             any_revision,
         } => report(&dir, seed, &settings, any_revision),
         Command::Sweep { args } => sweep::sweep(&context_of(&args)?, &scale_of(&args)?),
+        Command::Study { which, args } => study::run(&context_of(&args)?, which, &scale_of(&args)?),
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
         Command::Replay(args) => replay::run(&args),
         Command::Tune(args) => tune::run(&args),

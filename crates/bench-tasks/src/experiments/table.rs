@@ -201,6 +201,20 @@ impl RunRow {
     pub fn score(&self, reading: Reading) -> f64 {
         self.result(reading).score(self.episodes)
     }
+
+    /// The per-run order with the first pass counted in environment steps, larger is better:
+    /// a success is worth 2^52, more than any earliness; then 2^50 minus the steps to the
+    /// first pass (0 without a pass, and for a count of 2^50 steps or more). Exact: every
+    /// value is an integer below 2^53.
+    pub fn steps_score(&self, reading: Reading) -> f64 {
+        const SUCCESS: u64 = 1 << 52;
+        const HORIZON: u64 = 1 << 50;
+        let earliness = self
+            .steps_to_first_pass
+            .map_or(0, |s| HORIZON - s.min(HORIZON));
+        let success = if self.succeeded(reading) { SUCCESS } else { 0 };
+        (success + earliness) as f64
+    }
 }
 
 /// What can go wrong with a per-run table.
@@ -458,6 +472,39 @@ mod tests {
         let mut text = String::from_utf8(write_csv(&[row()]).unwrap()).unwrap();
         text = text.replace(",true,", ",maybe,");
         assert!(matches!(read_csv(text.as_bytes()), Err(TableError::Csv(_))));
+    }
+
+    #[test]
+    fn the_steps_order_puts_success_first_then_fewer_steps() {
+        let fast = RunRow {
+            steps_to_first_pass: Some(10),
+            ..row()
+        };
+        let slow = RunRow {
+            steps_to_first_pass: Some(20_000),
+            ..row()
+        };
+        let failed = RunRow {
+            success: false,
+            steps_to_first_pass: Some(1),
+            ..row()
+        };
+        let never = RunRow {
+            success: false,
+            first_pass: None,
+            steps_to_first_pass: None,
+            ..row()
+        };
+        let order = [fast, slow, failed, never];
+        for pair in order.windows(2) {
+            assert!(pair[0].steps_score(Reading::Test) > pair[1].steps_score(Reading::Test));
+        }
+        assert_eq!(order[3].steps_score(Reading::Test), 0.0);
+        // The unbounded success of `row` fails the second reading.
+        assert_eq!(
+            order[0].steps_score(Reading::Bounded),
+            (1u64 << 50) as f64 - 10.0
+        );
     }
 
     #[test]
