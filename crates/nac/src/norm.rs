@@ -29,3 +29,36 @@ pub(crate) fn norm_parts(x: &[f64]) -> (f64, f64) {
         .sqrt();
     (scale, unit)
 }
+
+/// The cosine of the angle between `a` and `b` (equal lengths), computed on the vectors
+/// scaled by their largest entries so that it neither overflows nor underflows; clamped to
+/// [-1, 1] against rounding. `None` where either is zero or not finite.
+pub(crate) fn cosine(a: &[f64], b: &[f64]) -> Option<f64> {
+    debug_assert_eq!(a.len(), b.len());
+    let unit = |x: &[f64]| -> Option<Vec<f64>> {
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        (scale > 0.0 && scale.is_finite()).then(|| x.iter().map(|v| v / scale).collect())
+    };
+    let (a, b) = (unit(a)?, unit(b)?);
+    let dot: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+    let na = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    Some((dot / (na * nb)).clamp(-1.0, 1.0))
+}
+
+#[cfg(test)]
+mod cosine_tests {
+    use super::cosine;
+
+    #[test]
+    fn the_cosine_is_scale_free_and_refuses_zero() {
+        assert_eq!(cosine(&[1.0, 0.0], &[0.0, 3.0]), Some(0.0));
+        assert_eq!(cosine(&[2.0, 2.0], &[1e-200, 1e-200]), Some(1.0));
+        assert_eq!(cosine(&[1e300, 0.0], &[-1e300, 0.0]), Some(-1.0));
+        // By hand: (3 + 8) / (5 sqrt 5) = 0.98386...
+        let c = cosine(&[3.0, 4.0], &[1.0, 2.0]).unwrap();
+        assert!((c - 11.0 / (5.0 * 5f64.sqrt())).abs() < 1e-15);
+        assert_eq!(cosine(&[0.0, 0.0], &[1.0, 2.0]), None);
+        assert_eq!(cosine(&[f64::NAN, 0.0], &[1.0, 2.0]), None);
+    }
+}

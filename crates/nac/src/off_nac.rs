@@ -3,6 +3,7 @@
 use std::ops::Range;
 use std::time::Instant;
 
+use rand::seq::SliceRandom;
 use rand::{Rng, RngCore};
 
 use crate::behaviour::draw_behaviour;
@@ -106,6 +107,58 @@ impl<P: Policy> OffNac<P> {
     pub fn natural_gradient(&mut self, block: Range<usize>) -> Result<NaturalGradient, NacError> {
         check_block(&block, self.state.policy.parameter_dim())?;
         self.estimate(block, self.state.episode, 0)
+    }
+
+    /// A diagnostic of the estimate's variance, outside Algorithm 2: the stored trajectories
+    /// are split at random into two halves (a uniformly random permutation of the N stored
+    /// ones, its first ceil(N / 2) and the rest), the natural gradient for `block` is
+    /// estimated at the current theta from each half with the learner's own critic and
+    /// constants, and the cosine similarity of the two etas is returned. The learner's theta,
+    /// store and state are unchanged, and `rng` is the only source of randomness (pass one of
+    /// its own and the learning is the same with or without the diagnostic).
+    ///
+    /// `None` with fewer than two stored trajectories, where a half's critic does not solve,
+    /// or where an eta is zero. Errors: a bad block, and the errors of the estimate other
+    /// than a critic's failure.
+    pub fn split_half_cosine<R: Rng + ?Sized>(
+        &mut self,
+        block: Range<usize>,
+        rng: &mut R,
+    ) -> Result<Option<f64>, NacError> {
+        check_block(&block, self.state.policy.parameter_dim())?;
+        let n = self.state.store.len();
+        if n < 2 {
+            return Ok(None);
+        }
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(rng);
+        let (first, second) = order.split_at(n.div_ceil(2));
+        let mut etas = Vec::with_capacity(2);
+        for half in [first, second] {
+            let mut store = TrajectoryStore::new(half.len());
+            // Oldest first, so that the half keeps the store's order (newest first).
+            let mut members: Vec<usize> = half.to_vec();
+            members.sort_unstable_by(|a, b| b.cmp(a));
+            for &k in &members {
+                // `order` holds positions 0..N in the newest-first order; D^k is 1-based.
+                if let Some(t) = self.state.store.get(k + 1) {
+                    store.push(t.clone());
+                }
+            }
+            match self.workspace.estimate(
+                &self.state.policy,
+                &self.state.theta,
+                block.clone(),
+                &store,
+                self.state.episode,
+                0,
+            ) {
+                Ok(gradient) => etas.push(gradient.eta),
+                Err(NacError::Critic { .. }) => return Ok(None),
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(crate::norm::cosine(&etas[0], &etas[1]))
     }
 
     fn next_block(

@@ -132,3 +132,46 @@ fn on_nac_without_forgetting_is_off_nac_with_one_trajectory() {
         }
     }
 }
+
+#[test]
+fn the_split_half_diagnostic_leaves_the_learning_unchanged() {
+    // Two learners from one seed, one of them asked for the split-half cosine after every
+    // episode with a generator of its own: the same returns and theta throughout.
+    let policy = LinearSoftmax::new(2, LENGTH - 1).unwrap();
+    let make = || {
+        OffNac::new(
+            policy,
+            vec![THETA0; LENGTH - 1],
+            config(10).validate().unwrap(),
+        )
+    };
+    let (mut plain, mut probed) = (make().unwrap(), make().unwrap());
+    let (mut env_a, mut env_b) = (Chain::new(LENGTH, 0.1), Chain::new(LENGTH, 0.1));
+    let (mut rng_a, mut rng_b) = (ChaCha8Rng::seed_from_u64(9), ChaCha8Rng::seed_from_u64(9));
+    let mut probe_rng = ChaCha8Rng::seed_from_u64(77);
+    let mut cosines = Vec::new();
+    for episode in 0..25 {
+        let a = plain.run_episode(&mut env_a, &mut rng_a).unwrap();
+        let b = probed.run_episode(&mut env_b, &mut rng_b).unwrap();
+        let before = probed.theta().to_vec();
+        let c = probed
+            .split_half_cosine(0..LENGTH - 1, &mut probe_rng)
+            .unwrap();
+        assert_eq!(probed.theta(), &before[..]);
+        // One stored trajectory cannot be split.
+        assert_eq!(c.is_none(), episode == 0, "episode {episode}: {c:?}");
+        if let Some(c) = c {
+            assert!((-1.0..=1.0).contains(&c), "{c}");
+            cosines.push(c);
+        }
+        assert_eq!((a.total_reward, &a.theta), (b.total_reward, &b.theta));
+    }
+    // The halves of one store estimate roughly the same direction once it is full: on this
+    // chain both push "right" in most states.
+    let late = &cosines[cosines.len() - 10..];
+    assert!(late.iter().sum::<f64>() / 10.0 > 0.5, "{cosines:?}");
+    assert!(
+        probed.split_half_cosine(0..LENGTH, &mut probe_rng).is_err(),
+        "a block beyond the parameters"
+    );
+}

@@ -32,7 +32,9 @@ pub use catalogue::{
     run_seed,
 };
 pub use diagnostics::{layer_of_block, max_abs_leaf_coefficient};
-pub use runner::{ExperimentError, RunOutcome, RunStart, run, run_start};
+pub use runner::{
+    EpisodeDiagnostic, ExperimentError, RunOutcome, RunStart, run, run_diagnosed, run_start,
+};
 pub use settings::{
     DEFAULT_ALPHA, DEFAULT_BETA, DEFAULT_DELTA, DEFAULT_GAMMA, FAITHFUL_ALPHA, FAITHFUL_DAMPING,
     FAITHFUL_DELTA, InitialTheta, LearnerSettings, MethodSettings, PolicyForm, Profile,

@@ -46,6 +46,9 @@ pub enum ExperimentError {
         /// The step limit.
         steps: usize,
     },
+    /// The diagnostics of [`run_diagnosed`] need an off-NAC learner.
+    #[error("the split-half diagnostic needs off-NAC's store; on-NAC keeps one trajectory")]
+    DiagnosticNeedsOffNac,
     /// A scale of no runs or episodes, or beyond what one machine can plan.
     #[error("{what} must lie in 1 ..= {max}, got {value}")]
     Scale {
@@ -127,14 +130,77 @@ pub fn run(
     on_episode: &mut dyn FnMut(&EpisodeRecord),
 ) -> Result<RunOutcome, ExperimentError> {
     settings.validate()?;
+    dispatch(settings, seed, episodes, on_episode, None)
+}
+
+/// What the mechanism study records after each learning episode of an off-NAC run
+/// ([`run_diagnosed`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct EpisodeDiagnostic {
+    /// The episode l.
+    pub episode: usize,
+    /// The cosine similarity of eta estimated from two random halves of the store, for the
+    /// block of the episode's last iteration, at the theta after the episode's updates
+    /// ([`OffNac::split_half_cosine`]); `None` before the first iteration, with one stored
+    /// trajectory, or where a half's critic did not solve.
+    pub split_half_cosine: Option<f64>,
+    /// The mean over the states of the episode's trajectory of KL(pi_before || pi_after),
+    /// the policies before and after the episode's updates.
+    pub mean_kl: f64,
+    /// The share of those states whose most probable action the updates changed.
+    pub changed_actions: f64,
+    /// The largest |Theta_i| after the episode (the leaf coefficients; the parameters of the
+    /// 4-parameter policy).
+    pub max_abs_theta: f64,
+}
+
+/// [`run`] with the mechanism study's diagnostics after every episode
+/// ([`EpisodeDiagnostic`]): the same learning and test as [`run`] (the diagnostics draw from
+/// a generator of their own), for off-NAC learners only.
+pub fn run_diagnosed(
+    settings: &MethodSettings,
+    seed: u64,
+    episodes: usize,
+) -> Result<(RunOutcome, Vec<EpisodeDiagnostic>), ExperimentError> {
+    settings.validate()?;
+    if !matches!(settings.learner, LearnerSettings::OffNac(_)) {
+        return Err(ExperimentError::DiagnosticNeedsOffNac);
+    }
+    let mut diagnostics = Vec::with_capacity(episodes);
+    let outcome = dispatch(
+        settings,
+        seed,
+        episodes,
+        &mut |_| {},
+        Some(&mut diagnostics),
+    )?;
+    Ok((outcome, diagnostics))
+}
+
+fn dispatch(
+    settings: &MethodSettings,
+    seed: u64,
+    episodes: usize,
+    on_episode: &mut dyn FnMut(&EpisodeRecord),
+    diagnostics: Option<&mut Vec<EpisodeDiagnostic>>,
+) -> Result<RunOutcome, ExperimentError> {
     match settings.policy {
-        PolicyForm::Flat4 => run_with(FlatCpgPolicy::four(), settings, seed, episodes, on_episode),
+        PolicyForm::Flat4 => run_with(
+            FlatCpgPolicy::four(),
+            settings,
+            seed,
+            episodes,
+            on_episode,
+            diagnostics,
+        ),
         PolicyForm::Flat32 => run_with(
             FlatCpgPolicy::thirty_two(),
             settings,
             seed,
             episodes,
             on_episode,
+            diagnostics,
         ),
         PolicyForm::Hierarchical => run_with(
             HierarchicalCpgPolicy::new(),
@@ -142,6 +208,7 @@ pub fn run(
             seed,
             episodes,
             on_episode,
+            diagnostics,
         ),
     }
 }
@@ -152,6 +219,7 @@ fn run_with<P>(
     seed: u64,
     episodes: usize,
     on_episode: &mut dyn FnMut(&EpisodeRecord),
+    diagnostics: Option<&mut Vec<EpisodeDiagnostic>>,
 ) -> Result<RunOutcome, ExperimentError>
 where
     P: Policy<Observation = CpgObservation, Action = usize> + Clone + Send + 'static,
@@ -172,7 +240,21 @@ where
                     LayerRelease::new(tree, c.initial_trajectories, mu.clone(), *sigma_h)?;
                 learner = learner.with_block_schedule(Box::new(release));
             }
-            drive(&mut learner, &mut env, &mut rng, episodes, on_episode)?
+            match diagnostics {
+                Some(out) => {
+                    let mut probe = diagnostic_rng(seed);
+                    drive_diagnosed(
+                        &mut learner,
+                        &mut env,
+                        &mut rng,
+                        episodes,
+                        settings.policy,
+                        &mut probe,
+                        out,
+                    )?
+                }
+                None => drive(&mut learner, &mut env, &mut rng, episodes, on_episode)?,
+            }
         }
         LearnerSettings::OnNac(c) => {
             let mut learner = OnNac::new(policy.clone(), theta0.clone(), c.validate()?)?;
@@ -197,6 +279,93 @@ where
         evaluation,
         success,
     })
+}
+
+/// The diagnostics' own generator: stream 6 of the run seed, apart from every stream the
+/// learning and the test draw from.
+fn diagnostic_rng(seed: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(6);
+    r
+}
+
+/// [`drive`] for off-NAC, with the diagnostics after each episode.
+fn drive_diagnosed<P, R>(
+    learner: &mut OffNac<P>,
+    env: &mut CrankEnvironment,
+    rng: &mut R,
+    episodes: usize,
+    form: PolicyForm,
+    probe: &mut ChaCha8Rng,
+    out: &mut Vec<EpisodeDiagnostic>,
+) -> Result<(Vec<EpisodeRecord>, Vec<f64>), ExperimentError>
+where
+    P: Policy<Observation = CpgObservation, Action = usize>,
+    R: rand::Rng,
+{
+    let mut records = Vec::with_capacity(episodes);
+    for _ in 0..episodes {
+        let before = learner.theta().to_vec();
+        let record = learner.run_episode(env, rng)?;
+        let (mean_kl, changed_actions) = match learner.store().get(1) {
+            Some(t) => policy_change(learner.policy(), &before, learner.theta(), t.encodings()),
+            None => (0.0, 0.0),
+        };
+        let split_half_cosine = match record.iterations.last() {
+            Some(last) => learner.split_half_cosine(last.block().clone(), probe)?,
+            None => None,
+        };
+        let theta = learner.theta();
+        let max_abs_theta = super::max_abs_leaf_coefficient(form, theta)
+            .unwrap_or_else(|| theta.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
+        out.push(EpisodeDiagnostic {
+            episode: record.episode,
+            split_half_cosine,
+            mean_kl,
+            changed_actions,
+            max_abs_theta,
+        });
+        records.push(record);
+    }
+    Ok((records, learner.theta().to_vec()))
+}
+
+/// The mean KL(pi_before || pi_after) over the states `encodings` (row by row), and the
+/// share of them whose most probable action differs between the two (0 and 0 without
+/// states).
+fn policy_change<P: Policy<Action = usize>>(
+    policy: &P,
+    before: &[f64],
+    after: &[f64],
+    encodings: &[f64],
+) -> (f64, f64) {
+    let e = policy.encoding_dim();
+    let actions = policy.action_count();
+    let states = if e == 0 { 0 } else { encodings.len() / e };
+    if states == 0 {
+        return (0.0, 0.0);
+    }
+    let (mut kl, mut changed) = (0.0, 0usize);
+    let (mut lb, mut la) = (vec![0.0; actions], vec![0.0; actions]);
+    for s in encodings.chunks_exact(e) {
+        for a in 0..actions {
+            lb[a] = policy.log_probability(before, s, &a);
+            la[a] = policy.log_probability(after, s, &a);
+        }
+        kl += lb
+            .iter()
+            .zip(&la)
+            .filter(|(b, _)| b.is_finite())
+            .map(|(b, a)| b.exp() * (b - a))
+            .sum::<f64>();
+        let argmax = |l: &[f64]| {
+            (0..actions)
+                .max_by(|&i, &j| l[i].total_cmp(&l[j]))
+                .unwrap_or(0)
+        };
+        changed += usize::from(argmax(&lb) != argmax(&la));
+    }
+    (kl / states as f64, changed as f64 / states as f64)
 }
 
 /// Runs `episodes` learning episodes of any learner; returns their records and the final
