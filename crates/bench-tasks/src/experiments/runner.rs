@@ -341,7 +341,7 @@ fn policy_change<P: Policy<Action = usize>>(
 ) -> (f64, f64) {
     let e = policy.encoding_dim();
     let actions = policy.action_count();
-    let states = if e == 0 { 0 } else { encodings.len() / e };
+    let states = encodings.len().checked_div(e).unwrap_or(0);
     if states == 0 {
         return (0.0, 0.0);
     }
