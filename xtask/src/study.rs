@@ -8,12 +8,17 @@
 //!   family of P(K = 10 better than K = 1) on both tasks, Holm-corrected, in four words; the
 //!   best K per task (descriptive); K = 1 against on-NAC with beta = 0 on its own.
 //! - **mechanism**: the flat 32-parameter policy of Table 4 with the plain step at alpha in
-//!   {1e3, ..., 1e6} (the dose-response of its step).
+//!   {1e3, ..., 1e6} (the dose-response of its step), and diagnosed runs of the flat policy
+//!   and the tree at the `tuned` profile (`run_diagnosed`): the split-half agreement of eta
+//!   per episode, and the KL and changed greedy actions of each episode's update against
+//!   the tree's |Theta| (saturation).
 //!
 //! Runs are the ordinary run files under `OUT/reuse-table1/`, `OUT/reuse-table4/` and
 //! `OUT/mechanism-flat/`, resumable and shardable like `reproduce`'s; each directory gets its
-//! per-run table `runs.csv`, and `OUT/reuse/verdicts.{json,md}` (or
-//! `OUT/mechanism/summary.md`) is computed from the rows read back from those tables.
+//! per-run table `runs.csv` (the diagnosed runs also `episodes.csv`, one row per episode,
+//! with their diagnostics in `run-III.diagnostics.json` beside each run file), and
+//! `OUT/reuse/verdicts.{json,md}` (or `OUT/mechanism/summary.md`) is computed from the rows
+//! read back from those tables.
 
 use anyhow::{Context, Result};
 use bench_tasks::experiments::table::{self, RUNS_CSV, Reading, RunRow, StepsSummary};
@@ -28,9 +33,15 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use bench_tasks::experiments::{EpisodeDiagnostic, run_diagnosed};
+
 use crate::RunContext;
 use crate::experiments::{ExperimentPlan, MethodPlan, Scale, custom_plan};
-use crate::store::{load_runs, write_and_read_table, write_atomic};
+use crate::store::{RunId, RunRecord, load_runs, write_and_read_table, write_atomic};
 
 /// The store sizes K of the reuse study.
 pub const STORE_SIZES: [usize; 6] = [1, 2, 5, 10, 20, 50];
@@ -510,6 +521,10 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
         ],
         Which::Mechanism => vec![mechanism_plan(scale)?],
     };
+    let diagnosed = match which {
+        Which::Reuse => None,
+        Which::Mechanism => Some(diagnosed_plan(scale)?),
+    };
     for p in &plans {
         println!(
             "study {}: {} cells x {} runs x {} episodes{}",
@@ -521,6 +536,9 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
         );
     }
     crate::run_plans(ctx, &plans)?;
+    if let Some(plan) = &diagnosed {
+        run_diagnosed_plan(ctx, plan)?;
+    }
     if ctx.shard != crate::store::Shard::ALL {
         println!(
             "share {}/{} done; run the study without a share to write its tables",
@@ -565,7 +583,49 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
                     )
                 })
                 .collect::<Result<Vec<_>>>()?;
-            let md = mechanism_markdown(&cells, ctx.master_seed, &ctx.revision);
+            let mut md = mechanism_markdown(&cells, ctx.master_seed, &ctx.revision);
+            if let Some(plan) = &diagnosed {
+                let mut records = Vec::new();
+                let mut episode_rows = Vec::new();
+                for m in &plan.methods {
+                    for run in 0..plan.runs {
+                        let expected = crate::experiments::expected(
+                            plan,
+                            m,
+                            run,
+                            ctx.master_seed,
+                            &ctx.revision,
+                        )?;
+                        let (record, file) = load_diagnosed(out, &expected, ctx.any_revision)?
+                            .with_context(|| {
+                                format!("{} run {run} of {} is missing", m.name, plan.name)
+                            })?;
+                        let row = RunRow::of(&record);
+                        episode_rows.extend(file.episodes.iter().map(|d| EpisodeRow {
+                            method: record.id.method,
+                            run,
+                            seed: record.id.seed,
+                            runaway: !row.bounded,
+                            episode: d.episode,
+                            split_half_cosine: d.split_half_cosine,
+                            mean_kl: d.mean_kl,
+                            changed_actions: d.changed_actions,
+                            max_abs_theta: d.max_abs_theta,
+                        }));
+                        records.push(row);
+                    }
+                }
+                let dir = out.join(plan.name);
+                write_and_read_table(&dir.join(RUNS_CSV), &records)?;
+                let episode_rows =
+                    write_and_read_episodes(&dir.join("episodes.csv"), &episode_rows)?;
+                let summary = diagnostic_summary(&episode_rows, plan.episodes)?;
+                write_atomic(
+                    &dir.join("summary.json"),
+                    &serde_json::to_vec_pretty(&summary)?,
+                )?;
+                md += &diagnostic_markdown(&summary);
+            }
             let dir = out.join("mechanism");
             write_atomic(
                 &dir.join("summary.json"),
@@ -576,6 +636,368 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The plan of the mechanism study's diagnosed runs: the flat 32-parameter policy and the tree
+/// at the `tuned` profile, on the mechanism study's seeds.
+pub fn diagnosed_plan(scale: &Scale) -> Result<ExperimentPlan> {
+    let methods = [Method::Flat32, Method::Hierarchical]
+        .into_iter()
+        .map(|method| MethodPlan {
+            name: method.name().to_string(),
+            variant: None,
+            label: method.entry().label.to_string(),
+            settings: MethodSettings::with_profile(method, Profile::Tuned),
+            paper: PaperResult {
+                successes: None,
+                mean_first_pass: None,
+            },
+            figure_run: FigureRun::Typical,
+        })
+        .collect();
+    custom_plan(
+        "mechanism-diagnosed",
+        Experiment::Table4,
+        "the flat policy and the tree, with the split-half agreement of eta and the KL of each update",
+        MECHANISM_SEED_STREAM,
+        methods,
+        scale,
+        RunsAndEpisodes {
+            runs: 20,
+            episodes: Experiment::Table4.full_scale().episodes,
+        },
+        RunsAndEpisodes {
+            runs: 2,
+            episodes: Experiment::Table4.quick_scale().episodes,
+        },
+    )
+}
+
+/// The diagnostics file of a diagnosed run: `run-III.diagnostics.json` beside its run file.
+fn diagnostics_path(out: &Path, id: &RunId) -> PathBuf {
+    crate::store::record_path(out, id).with_extension("diagnostics.json")
+}
+
+/// A diagnosed run's file.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+pub struct DiagnosticsFile {
+    /// The run's seed.
+    pub seed: u64,
+    /// The code revision.
+    pub revision: String,
+    /// The digest of the run file it belongs to.
+    pub run_digest: String,
+    /// One entry per learning episode.
+    pub episodes: Vec<EpisodeDiagnostic>,
+}
+
+/// Runs (or resumes) the diagnosed runs of the share: a run whose run file and diagnostics
+/// file both exist and match the plan is kept; any other is computed.
+fn run_diagnosed_plan(ctx: &RunContext, plan: &ExperimentPlan) -> Result<()> {
+    let out = ctx.out.as_path();
+    let mut todo = Vec::new();
+    for m in &plan.methods {
+        for run in (0..plan.runs).filter(|&r| ctx.shard.contains(r)) {
+            let expected =
+                crate::experiments::expected(plan, m, run, ctx.master_seed, &ctx.revision)?;
+            let done = load_diagnosed(out, &expected, ctx.any_revision)?.is_some();
+            if !done {
+                todo.push((m, expected));
+            }
+        }
+    }
+    println!(
+        "{}: {} diagnosed runs to compute with {} jobs",
+        plan.name,
+        todo.len(),
+        ctx.jobs
+    );
+    let next = AtomicUsize::new(0);
+    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..ctx.jobs.min(todo.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some((m, expected)) = todo.get(i) else {
+                        break;
+                    };
+                    let result = (|| -> Result<()> {
+                        let started = std::time::Instant::now();
+                        let (outcome, episodes) =
+                            run_diagnosed(&m.settings, expected.seed, plan.episodes)?;
+                        let record = RunRecord::seal(expected.clone(), outcome)?;
+                        let timing = crate::store::Timing {
+                            seconds: started.elapsed().as_secs_f64(),
+                            jobs: ctx.jobs,
+                        };
+                        crate::store::save_run(out, &record, &timing)?;
+                        let file = DiagnosticsFile {
+                            seed: expected.seed,
+                            revision: expected.revision.clone(),
+                            run_digest: record.digest.clone(),
+                            episodes,
+                        };
+                        write_atomic(
+                            &diagnostics_path(out, &record.id),
+                            &serde_json::to_vec(&file)?,
+                        )?;
+                        println!(
+                            "{} run {} done in {:.1} s",
+                            m.name, expected.run, timing.seconds
+                        );
+                        Ok(())
+                    })();
+                    if let Err(e) = result {
+                        failure
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert(e);
+                        break;
+                    }
+                }
+            });
+        }
+    });
+    match failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// The run record and diagnostics of a diagnosed run, if both are there and are the plan's
+/// (`None` if either file is missing); an error if they are there but differ from the plan.
+fn load_diagnosed(
+    out: &Path,
+    expected: &RunId,
+    any_revision: bool,
+) -> Result<Option<(RunRecord, DiagnosticsFile)>> {
+    let run_file = crate::store::record_path(out, expected);
+    let diag_file = diagnostics_path(out, expected);
+    if !(run_file.exists() && diag_file.exists()) {
+        return Ok(None);
+    }
+    let record = crate::store::read_run(
+        &run_file,
+        &expected.study_dir(),
+        &expected.method_dir(),
+        expected.run,
+    )?;
+    let differences = crate::resume::differences(&record, expected, any_revision);
+    if !differences.is_empty() {
+        anyhow::bail!(
+            "{}: not a run of the plan ({}); remove it to recompute",
+            run_file.display(),
+            differences.join("; ")
+        );
+    }
+    let file: DiagnosticsFile = serde_json::from_slice(&std::fs::read(&diag_file)?)
+        .with_context(|| format!("{}: not a diagnostics file", diag_file.display()))?;
+    if file.run_digest != record.digest || file.episodes.len() != record.outcome.episodes.len() {
+        anyhow::bail!(
+            "{}: the diagnostics do not belong to {} (another run's digest or episode count); remove both to recompute",
+            diag_file.display(),
+            run_file.display()
+        );
+    }
+    Ok(Some((record, file)))
+}
+
+/// One row of the per-episode table of the diagnosed runs (`episodes.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct EpisodeRow {
+    /// The method.
+    pub method: Method,
+    /// Run index.
+    pub run: usize,
+    /// The run's seed.
+    pub seed: u64,
+    /// Whether the run's |Theta| ever exceeded the bound.
+    pub runaway: bool,
+    /// The episode's diagnostics.
+    pub episode: usize,
+    /// The split-half cosine of eta (empty where there is none).
+    pub split_half_cosine: Option<f64>,
+    /// The mean KL of the episode's update over its states.
+    pub mean_kl: f64,
+    /// The share of those states whose greedy action the update changed.
+    pub changed_actions: f64,
+    /// max |Theta| after the episode.
+    pub max_abs_theta: f64,
+}
+
+/// The mechanism study's diagnostic summary, from the per-episode rows.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiagnosticSummary {
+    /// Per method and episode decile: (method, first episode, last episode, values, median,
+    /// lower quartile, upper quartile) of the split-half cosine.
+    pub cosine_by_decile: Vec<(Method, usize, usize, usize, f64, f64, f64)>,
+    /// P(a tree run's median cosine is higher than a flat run's), paired by seed.
+    pub tree_cosine_higher: Option<Interval>,
+    /// The tree's episodes with an update, per group (runaway or bounded run) and decade of
+    /// max |Theta|: (runaway, decade, episodes, mean KL, mean share of changed greedy
+    /// actions).
+    pub saturation: Vec<(bool, i32, usize, f64, f64)>,
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    // Linear interpolation between order statistics (type 7).
+    let h = (sorted.len() - 1) as f64 * q;
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// The summary of the per-episode rows of the diagnosed runs of `episodes` episodes.
+pub fn diagnostic_summary(rows: &[EpisodeRow], episodes: usize) -> Result<DiagnosticSummary> {
+    let mut cosine_by_decile = Vec::new();
+    let width = episodes.div_ceil(10).max(1);
+    for method in [Method::Flat32, Method::Hierarchical] {
+        for start in (0..episodes).step_by(width) {
+            let end = (start + width).min(episodes) - 1;
+            let mut v: Vec<f64> = rows
+                .iter()
+                .filter(|r| r.method == method && (start..=end).contains(&r.episode))
+                .filter_map(|r| r.split_half_cosine)
+                .collect();
+            if v.is_empty() {
+                continue;
+            }
+            v.sort_by(f64::total_cmp);
+            cosine_by_decile.push((
+                method,
+                start,
+                end,
+                v.len(),
+                quantile(&v, 0.5),
+                quantile(&v, 0.25),
+                quantile(&v, 0.75),
+            ));
+        }
+    }
+    let per_run = |method: Method| -> Vec<(u64, f64)> {
+        let mut runs: Vec<usize> = rows
+            .iter()
+            .filter(|r| r.method == method)
+            .map(|r| r.run)
+            .collect();
+        runs.sort_unstable();
+        runs.dedup();
+        runs.into_iter()
+            .filter_map(|run| {
+                let mut v: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| r.method == method && r.run == run)
+                    .filter_map(|r| r.split_half_cosine)
+                    .collect();
+                let seed = rows
+                    .iter()
+                    .find(|r| r.method == method && r.run == run)?
+                    .seed;
+                (!v.is_empty()).then(|| {
+                    v.sort_by(f64::total_cmp);
+                    (seed, quantile(&v, 0.5))
+                })
+            })
+            .collect()
+    };
+    let (tree, flat) = (per_run(Method::Hierarchical), per_run(Method::Flat32));
+    let tree_cosine_higher = if tree.is_empty() || flat.is_empty() {
+        None
+    } else {
+        let paired = tree.len() == flat.len() && tree.iter().zip(&flat).all(|(a, b)| a.0 == b.0);
+        let x: Vec<f64> = tree.iter().map(|t| t.1).collect();
+        let y: Vec<f64> = flat.iter().map(|t| t.1).collect();
+        Some(probability_of_improvement_interval(
+            &x,
+            &y,
+            if paired {
+                bench_tasks::statistics::Pairing::Paired
+            } else {
+                bench_tasks::statistics::Pairing::Independent
+            },
+            0.95,
+        )?)
+    };
+    let mut saturation = Vec::new();
+    for runaway in [false, true] {
+        let tree_rows: Vec<&EpisodeRow> = rows
+            .iter()
+            .filter(|r| r.method == Method::Hierarchical && r.runaway == runaway)
+            .filter(|r| r.split_half_cosine.is_some() || r.mean_kl > 0.0)
+            .collect();
+        let mut decades: Vec<i32> = tree_rows
+            .iter()
+            .map(|r| r.max_abs_theta.max(1.0).log10().floor() as i32)
+            .collect();
+        decades.sort_unstable();
+        decades.dedup();
+        for d in decades {
+            let in_d: Vec<&&EpisodeRow> = tree_rows
+                .iter()
+                .filter(|r| r.max_abs_theta.max(1.0).log10().floor() as i32 == d)
+                .collect();
+            let n = in_d.len() as f64;
+            saturation.push((
+                runaway,
+                d,
+                in_d.len(),
+                in_d.iter().map(|r| r.mean_kl).sum::<f64>() / n,
+                in_d.iter().map(|r| r.changed_actions).sum::<f64>() / n,
+            ));
+        }
+    }
+    Ok(DiagnosticSummary {
+        cosine_by_decile,
+        tree_cosine_higher,
+        saturation,
+    })
+}
+
+/// Writes the per-episode rows as CSV and returns them as read back.
+fn write_and_read_episodes(path: &Path, rows: &[EpisodeRow]) -> Result<Vec<EpisodeRow>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r)?;
+    }
+    let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
+    write_atomic(path, &bytes)?;
+    let bytes = std::fs::read(path)?;
+    let mut r = csv::Reader::from_reader(&bytes[..]);
+    let read = r
+        .deserialize()
+        .collect::<Result<Vec<EpisodeRow>, _>>()
+        .with_context(|| format!("{}", path.display()))?;
+    anyhow::ensure!(
+        read == rows,
+        "{}: the table does not read back to its rows",
+        path.display()
+    );
+    Ok(read)
+}
+
+/// The diagnostic summary in Markdown.
+pub fn diagnostic_markdown(s: &DiagnosticSummary) -> String {
+    let mut md = String::from(
+        "\n## The split-half agreement of eta\n\nThe cosine similarity of eta estimated from two random halves of the store (the block of each episode's last iteration), per tenth of the episodes: median [lower quartile, upper quartile] over every run's episodes. Per-episode values in `mechanism-diagnosed/episodes.csv`.\n\n| method | episodes | values | median | quartiles |\n| --- | --- | --- | --- | --- |\n",
+    );
+    for (m, a, b, n, med, lo, hi) in &s.cosine_by_decile {
+        md += &format!(
+            "| {} | {a}-{b} | {n} | {med:.3} | [{lo:.3}, {hi:.3}] |\n",
+            m.name()
+        );
+    }
+    md += &format!(
+        "\nP(a tree run's median cosine is higher than a flat run's): {}.\n\n## Saturation of the tree\n\nThe tree's episodes with an update, by run (runaway: |Theta| above 1e3 in some episode) and decade of max |Theta| after the episode: the mean KL of the episode's update over its states and the mean share of states whose greedy action it changed.\n\n| runs | max \\|Theta\\| | episodes | mean KL | changed greedy actions |\n| --- | --- | --- | --- | --- |\n",
+        interval_text(&s.tree_cosine_higher, 2)
+    );
+    for (runaway, d, n, kl, changed) in &s.saturation {
+        md += &format!(
+            "| {} | 1e{d} to 1e{} | {n} | {kl:.3e} | {changed:.3} |\n",
+            if *runaway { "runaway" } else { "bounded" },
+            d + 1
+        );
+    }
+    md
 }
 
 #[cfg(test)]
@@ -754,5 +1176,68 @@ mod tests {
         assert!(v.tasks[1].k1_against_on_nac.is_none());
         let md = reuse_markdown(&v, 2028, "rev");
         assert!(md.contains("the best K: 10"), "{md}");
+    }
+
+    #[test]
+    fn the_diagnostic_summary_reads_the_episode_rows() {
+        let row =
+            |method, run: usize, runaway, episode, cosine: Option<f64>, kl, theta| EpisodeRow {
+                method,
+                run,
+                seed: run as u64,
+                runaway,
+                episode,
+                split_half_cosine: cosine,
+                mean_kl: kl,
+                changed_actions: kl / 10.0,
+                max_abs_theta: theta,
+            };
+        let mut rows = Vec::new();
+        // Flat runs: cosines 0.1, 0.2, 0.3, 0.4 in episodes 0-9; tree runs: 0.9 throughout.
+        for run in 0..2 {
+            for (e, c) in [0.1, 0.2, 0.3, 0.4].into_iter().enumerate() {
+                rows.push(row(Method::Flat32, run, false, e, Some(c), 0.0, 10.0));
+                rows.push(row(
+                    Method::Hierarchical,
+                    run,
+                    run == 1,
+                    e,
+                    Some(0.9),
+                    1.0,
+                    10f64.powi(e as i32 + 1),
+                ));
+            }
+        }
+        let s = diagnostic_summary(&rows, 100).unwrap();
+        // One decile per method: flat's eight values have median 0.25 and quartiles
+        // 0.175, 0.325 (type 7: 0.2 + 0.75 * 0.1 at h = 1.75).
+        let flat = s
+            .cosine_by_decile
+            .iter()
+            .find(|d| d.0 == Method::Flat32)
+            .unwrap();
+        assert_eq!((flat.1, flat.2, flat.3), (0, 9, 8));
+        assert!(
+            (flat.4 - 0.25).abs() < 1e-12
+                && (flat.5 - 0.175).abs() < 1e-12
+                && (flat.6 - 0.325).abs() < 1e-12
+        );
+        // Every tree run's median is above every flat run's.
+        assert_eq!(s.tree_cosine_higher.unwrap().estimate, 1.0);
+        // Saturation: four decades for each group of tree runs, one episode each.
+        assert_eq!(s.saturation.len(), 8);
+        assert!(
+            s.saturation
+                .iter()
+                .all(|&(_, _, n, kl, changed)| n == 1 && kl == 1.0 && changed == 0.1)
+        );
+        assert_eq!(
+            s.saturation
+                .iter()
+                .filter(|x| x.0)
+                .map(|x| x.1)
+                .collect::<Vec<_>>(),
+            [1, 2, 3, 4]
+        );
     }
 }
