@@ -214,6 +214,12 @@ enum Command {
         #[command(flatten)]
         args: RunArgs,
     },
+    /// Write the per-run table (`runs.csv`, one row per run) of every study directory under
+    /// DIR (for example a tuning's `OUT/tune/table1-training`), from its checked run files.
+    Table {
+        /// A directory of `reproduce`, `tune`, `sweep` or `study` output.
+        dir: PathBuf,
+    },
     /// Sweep alpha and gamma for off-NAC and on-NAC on Table 1's task.
     Sweep {
         #[command(flatten)]
@@ -254,6 +260,7 @@ fn main() -> Result<()> {
             any_revision,
         } => report(&dir, seed, &settings, any_revision),
         Command::Sweep { args } => sweep::sweep(&context_of(&args)?, &scale_of(&args)?),
+        Command::Table { dir } => store::write_tables(&dir),
         Command::Study { which, args } => study::run(&context_of(&args)?, which, &scale_of(&args)?),
         Command::Pictures { out, seed, steps } => pictures::paper_pictures(&out, seed, steps),
         Command::Replay(args) => replay::run(&args),

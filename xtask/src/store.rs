@@ -293,7 +293,6 @@ pub fn load_runs(out: &Path, experiment: &str, method: &str) -> Result<Vec<RunRe
         .collect()
 }
 
-/// A sealed record of run `run` of `method` under the paper's settings, for tests.
 /// Writes `rows` as the per-run table `path` and returns the rows read back from it: what a
 /// reader of the file has is what the numbers are computed from.
 pub fn write_and_read_table(
@@ -313,6 +312,54 @@ pub fn write_and_read_table(
     Ok(read)
 }
 
+/// Writes `DIR/STUDY/runs.csv` for every study directory under `dir` that holds method
+/// directories with run files (every run file read and checked), and prints what it wrote.
+pub fn write_tables(dir: &Path) -> Result<()> {
+    if !dir.is_dir() {
+        bail!("{} is not a directory of results", dir.display());
+    }
+    let mut studies: Vec<PathBuf> = fs::read_dir(dir)
+        .with_context(|| format!("listing {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    studies.sort();
+    let mut written = 0;
+    for study in studies {
+        let name = study
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default()
+            .to_string();
+        let mut methods: Vec<String> = fs::read_dir(&study)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_dir())
+            .filter_map(|p| p.file_name().and_then(|n| n.to_str()).map(str::to_string))
+            .collect();
+        methods.sort();
+        let mut rows = Vec::new();
+        for method in &methods {
+            rows.extend(
+                load_runs(dir, &name, method)?
+                    .iter()
+                    .map(bench_tasks::experiments::table::RunRow::of),
+            );
+        }
+        if rows.is_empty() {
+            continue;
+        }
+        let path = study.join(bench_tasks::experiments::table::RUNS_CSV);
+        write_and_read_table(&path, &rows)?;
+        println!("{}: {} runs", path.display(), rows.len());
+        written += 1;
+    }
+    if written == 0 {
+        bail!("no run files under {}", dir.display());
+    }
+    Ok(())
+}
+
+/// A sealed record of run `run` of `method` under the paper's settings, for tests.
 #[cfg(test)]
 pub fn test_record(
     method: bench_tasks::experiments::Method,

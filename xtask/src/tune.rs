@@ -1018,8 +1018,15 @@ mod tests {
     #[test]
     fn the_tuned_profile_holds_the_choices_of_the_committed_tuning_records() {
         let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/figures/results/tuning");
-        for method in Method::ALL {
-            let tuned = TunedConstants::of(method);
+        for (profile, method) in [
+            Profile::Tuned,
+            Profile::TunedSolver1,
+            Profile::TunedFourIterations,
+        ]
+        .into_iter()
+        .flat_map(|p| Method::ALL.into_iter().map(move |m| (p, m)))
+        {
+            let tuned = TunedConstants::of_profile(method, profile).unwrap();
             let file = docs.join(tuned.record).join("tune.json");
             let choice = choice_in_record(&file, method)
                 .unwrap()
@@ -1033,9 +1040,11 @@ mod tests {
                 method.name()
             );
             assert_eq!(choice.delta, tuned.delta, "{}", method.name());
-            // The profile runs exactly that candidate.
-            let profile = MethodSettings::with_profile(method, Profile::Tuned);
-            assert_eq!(choice.settings(method), profile);
+            // The profile runs exactly that candidate, under the record's physics.
+            let profile = MethodSettings::with_profile(method, profile);
+            let mut candidate = choice.settings(method);
+            candidate.task.snake = profile.task.snake.clone();
+            assert_eq!(candidate, profile);
             // And under the record's physics, as the record names it (every committed record
             // carries the field).
             let record: serde_json::Value =

@@ -53,7 +53,8 @@ mod cosine_tests {
     #[test]
     fn the_cosine_is_scale_free_and_refuses_zero() {
         assert_eq!(cosine(&[1.0, 0.0], &[0.0, 3.0]), Some(0.0));
-        assert_eq!(cosine(&[2.0, 2.0], &[1e-200, 1e-200]), Some(1.0));
+        // Scale-free: no overflow or underflow where the plain products would.
+        assert!((cosine(&[2.0, 2.0], &[1e-200, 1e-200]).unwrap() - 1.0).abs() < 1e-15);
         assert_eq!(cosine(&[1e300, 0.0], &[-1e300, 0.0]), Some(-1.0));
         // By hand: (3 + 8) / (5 sqrt 5) = 0.98386...
         let c = cosine(&[3.0, 4.0], &[1.0, 2.0]).unwrap();

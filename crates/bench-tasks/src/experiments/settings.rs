@@ -33,17 +33,30 @@ pub enum Profile {
     /// a tuned value.
     Faithful,
     /// The default of `cargo xtask reproduce`: [`Profile::Faithful`] with each method's own
-    /// step rule, alpha, eps and delta as `cargo xtask tune` chose them on training seeds
-    /// ([`TunedConstants::of`]), every method of a comparison tuned with the same budget.
+    /// step rule, alpha, eps and delta as the pre-registered protocol's tuning
+    /// (`docs/protocol.md`, `cargo xtask tune --protocol`) chose them on training seeds
+    /// ([`TunedConstants::of`]), every method of a comparison tuned with the same grid and
+    /// budget, the step rule an axis of the grid.
     Tuned,
+    /// The constants the tuned profile had before the protocol: the tunings repeated under
+    /// one solver iteration (records `*-solver1`, revision 91e81b8), whose step rule was
+    /// chosen per experiment by the paper's method. Kept to recompute the validation-set
+    /// results of `docs/results-archive.md`.
+    TunedSolver1,
+    /// The constants of the first tunings, under four solver iterations per physics step
+    /// (records without the suffix), with the simulator's four iterations. Kept to recompute
+    /// the four-iteration results of `docs/results-archive.md`.
+    TunedFourIterations,
 }
 
 impl Profile {
     /// Every profile.
-    pub const ALL: [Profile; 3] = [
+    pub const ALL: [Profile; 5] = [
         Profile::FirstReproduction,
         Profile::Faithful,
         Profile::Tuned,
+        Profile::TunedSolver1,
+        Profile::TunedFourIterations,
     ];
 
     /// The short name used on the command line and in files.
@@ -52,6 +65,8 @@ impl Profile {
             Profile::FirstReproduction => "first-reproduction",
             Profile::Faithful => "faithful",
             Profile::Tuned => "tuned",
+            Profile::TunedSolver1 => "tuned-solver1",
+            Profile::TunedFourIterations => "tuned-four-iterations",
         }
     }
 
@@ -73,24 +88,19 @@ pub const FAITHFUL_DAMPING: f64 = 1e-4;
 /// 1e-2 damps only the least-informed directions.
 pub const FAITHFUL_DELTA: f64 = 1e-2;
 
-/// One method's constants under [`Profile::Tuned`]: the choice of a `cargo xtask tune` run
+/// One method's constants under a tuned profile: the choice of a `cargo xtask tune` run
 /// (successive halving on training seeds, the same grid and budget for every method of the
 /// experiment), whose record `docs/figures/results/tuning/RECORD/tune.json` is committed.
-/// The records named `*-solver1` are the tunings repeated under the simulator's one solver
-/// iteration per physics step (revision 91e81b8, the same commands, grids, budgets and seeds
-/// as the four-iteration records without the suffix, which the profile used before).
 ///
-/// The step rule is chosen per experiment, the same for every method of a comparison, by the
-/// training scores of the paper's own method (off-NAC, the hierarchical policy), measured
-/// under four solver iterations:
-/// - Tables 1 and 2: the Fisher-normalised step. On Table 1 off-NAC's chosen candidate passed
-///   the course first after 47.8 episodes on average over its last four training runs under
-///   the plain step of line 31, after 5.5 under the Fisher step; on Table 2 off-NAC_0 and
-///   off-NAC_2 after 65.5 and 9.8 under the plain step, after 6.0 and 6.5 under the Fisher
-///   step.
-/// - Table 4: the plain step. Under the Fisher step 16 of the 18 hierarchical candidates ran
-///   away in training (|Theta| above 1e3); under the plain step the best four succeeded in
-///   every training run with |Theta| below 460.
+/// - [`Profile::Tuned`]: the pre-registered protocol's tunings (`docs/protocol.md`; records
+///   `protocol-table1`, `protocol-table2`, `protocol-table4`), four training runs per
+///   candidate in the first round, the step rule an axis of each method's grid.
+/// - [`Profile::TunedSolver1`]: the tunings repeated under the simulator's one solver
+///   iteration per physics step (records `*-solver1`, revision 91e81b8), whose step rule was
+///   chosen per experiment by the training scores of the paper's own method (the
+///   Fisher-normalised step for Tables 1 and 2, the plain step of line 31 for Table 4).
+/// - [`Profile::TunedFourIterations`]: the first tunings, under four solver iterations
+///   (records without the suffix).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TunedConstants {
     /// The step rule with its alpha (and eps).
@@ -102,8 +112,14 @@ pub struct TunedConstants {
 }
 
 impl TunedConstants {
-    /// The tuned constants of `method`.
+    /// The tuned constants of `method` under [`Profile::Tuned`], the protocol's.
     pub fn of(method: Method) -> TunedConstants {
+        Self::of_profile(method, Profile::Tuned).unwrap_or_else(|| unreachable!())
+    }
+
+    /// The tuned constants of `method` under one of the tuned profiles ([`Profile::Tuned`],
+    /// [`Profile::TunedSolver1`], [`Profile::TunedFourIterations`]); `None` for the others.
+    pub fn of_profile(method: Method, profile: Profile) -> Option<TunedConstants> {
         let fisher = |alpha, damping, delta, record| TunedConstants {
             step_size: StepSize::FisherNormalised { alpha, damping },
             delta,
@@ -114,19 +130,45 @@ impl TunedConstants {
             delta,
             record,
         };
-        match method {
-            Method::OffNac => fisher(0.3, 1e-4, 0.1, "table1-fisher-solver1"),
-            Method::OnNac => fisher(1.0, 1e-4, 0.1, "table1-fisher-solver1"),
-            Method::OnNacUnbiased => fisher(1.0, 1e-4, 0.01, "table1-fisher-solver1"),
-            Method::OffNac0 | Method::OffNac2 => fisher(1.0, 1e-4, 0.1, "table2-fisher-solver1"),
-            // The grid widened to alpha = 1e5 (under four iterations the tree's choice was the
-            // same as on the first grid, 10 to 1e4, whose top it was, and the flat policy's
-            // moved from 1000 to 1e5; under one iteration the flat policy chose 3e4).
-            Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain-wide-solver1"),
-            Method::Flat32 => plain(30_000.0, 0.01, "table4-plain-wide-solver1"),
-        }
+        Some(match profile {
+            Profile::Tuned => match method {
+                Method::OffNac => fisher(3.0, 1e-4, 0.1, "protocol-table1"),
+                Method::OnNac => fisher(3.0, 1e-4, 0.01, "protocol-table1"),
+                Method::OnNacUnbiased => fisher(3.0, 1e-4, 0.1, "protocol-table1"),
+                Method::OffNac0 => fisher(3.0, 1e-4, 0.01, "protocol-table2"),
+                Method::OffNac2 => fisher(1.0, 1e-4, 0.1, "protocol-table2"),
+                Method::Hierarchical => plain(10_000.0, 0.01, "protocol-table4"),
+                Method::Flat32 => plain(100_000.0, 0.01, "protocol-table4"),
+            },
+            Profile::TunedSolver1 => match method {
+                Method::OffNac => fisher(0.3, 1e-4, 0.1, "table1-fisher-solver1"),
+                Method::OnNac => fisher(1.0, 1e-4, 0.1, "table1-fisher-solver1"),
+                Method::OnNacUnbiased => fisher(1.0, 1e-4, 0.01, "table1-fisher-solver1"),
+                Method::OffNac0 | Method::OffNac2 => {
+                    fisher(1.0, 1e-4, 0.1, "table2-fisher-solver1")
+                }
+                // The grid widened to alpha = 1e5 (under four iterations the tree's choice was
+                // the same as on the first grid, 10 to 1e4, whose top it was, and the flat
+                // policy's moved from 1000 to 1e5; under one iteration the flat policy chose
+                // 3e4).
+                Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain-wide-solver1"),
+                Method::Flat32 => plain(30_000.0, 0.01, "table4-plain-wide-solver1"),
+            },
+            Profile::TunedFourIterations => match method {
+                Method::OffNac => fisher(1.0, 1e-4, 0.1, "table1-fisher"),
+                Method::OnNac => fisher(0.3, 1e-4, 0.1, "table1-fisher"),
+                Method::OnNacUnbiased => fisher(1.0, 1e-4, 0.01, "table1-fisher"),
+                Method::OffNac0 | Method::OffNac2 => fisher(1.0, 1e-4, 0.1, "table2-fisher"),
+                Method::Hierarchical => plain(10_000.0, 0.01, "table4-plain-wide"),
+                Method::Flat32 => plain(100_000.0, 0.01, "table4-plain-wide"),
+            },
+            Profile::FirstReproduction | Profile::Faithful => return None,
+        })
     }
 }
+
+/// The simulator's solver iterations per physics step of [`Profile::TunedFourIterations`].
+pub const FOUR_SOLVER_ITERATIONS: usize = 4;
 
 /// The policy parameterisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -332,17 +374,22 @@ impl MethodSettings {
     /// The settings of `method` under `profile` ([`MethodSettings::paper`] is
     /// [`Profile::FirstReproduction`]).
     pub fn with_profile(method: Method, profile: Profile) -> Self {
-        if profile == Profile::Tuned {
+        if let Some(tuned) = TunedConstants::of_profile(method, profile) {
             let mut settings = Self::with_profile(method, Profile::Faithful);
-            let tuned = TunedConstants::of(method);
             let constants = settings.constants_mut();
             constants.step_size = tuned.step_size;
             constants.delta = tuned.delta;
+            if profile == Profile::TunedFourIterations {
+                settings.task.snake.solver_iterations = FOUR_SOLVER_ITERATIONS;
+            }
             return settings;
         }
         let mut settings = Self::paper(method);
         match profile {
-            Profile::FirstReproduction | Profile::Tuned => {}
+            Profile::FirstReproduction
+            | Profile::Tuned
+            | Profile::TunedSolver1
+            | Profile::TunedFourIterations => {}
             Profile::Faithful => {
                 let constants = settings.constants_mut();
                 constants.step_size = StepSize::FisherNormalised {
@@ -529,29 +576,55 @@ mod tests {
     }
 
     #[test]
-    fn the_tuned_profile_is_the_faithful_one_with_each_methods_own_constants() {
-        for method in Method::ALL {
-            let tuned = MethodSettings::with_profile(method, Profile::Tuned);
-            let faithful = MethodSettings::with_profile(method, Profile::Faithful);
-            let choice = TunedConstants::of(method);
-            assert_eq!(tuned.constants().step_size, choice.step_size);
-            assert_eq!(tuned.constants().delta, choice.delta);
-            assert_eq!(tuned.constants().delta_scale, DeltaScale::PerSample);
-            // Everything else is the faithful profile's.
-            let mut back = tuned.clone();
-            *back.constants_mut() = faithful.constants().clone();
-            assert_eq!(back, faithful);
-            assert!(choice.record.starts_with(method.experiment().name()));
+    fn the_tuned_profiles_are_the_faithful_one_with_each_methods_own_constants() {
+        let tuned_profiles = [
+            Profile::Tuned,
+            Profile::TunedSolver1,
+            Profile::TunedFourIterations,
+        ];
+        for profile in tuned_profiles {
+            for method in Method::ALL {
+                let tuned = MethodSettings::with_profile(method, profile);
+                let faithful = MethodSettings::with_profile(method, Profile::Faithful);
+                let choice = TunedConstants::of_profile(method, profile).unwrap();
+                assert_eq!(tuned.constants().step_size, choice.step_size);
+                assert_eq!(tuned.constants().delta, choice.delta);
+                assert_eq!(tuned.constants().delta_scale, DeltaScale::PerSample);
+                // Everything else is the faithful profile's, but for the four-iteration
+                // profile's physics.
+                let mut back = tuned.clone();
+                *back.constants_mut() = faithful.constants().clone();
+                let iterations = if profile == Profile::TunedFourIterations {
+                    FOUR_SOLVER_ITERATIONS
+                } else {
+                    faithful.task.snake.solver_iterations
+                };
+                assert_eq!(back.task.snake.solver_iterations, iterations);
+                back.task.snake = faithful.task.snake.clone();
+                assert_eq!(back, faithful);
+                assert!(choice.record.contains(method.experiment().name()));
+            }
         }
-        // One step rule per experiment, shared by the methods it compares.
-        for experiment in [Experiment::Table1, Experiment::Table2, Experiment::Table4] {
-            let rules: Vec<_> = Method::ALL
-                .into_iter()
-                .filter(|m| m.experiment() == experiment)
-                .map(|m| std::mem::discriminant(&TunedConstants::of(m).step_size))
-                .collect();
-            assert!(rules.len() >= 2);
-            assert!(rules.iter().all(|r| *r == rules[0]), "{experiment:?}");
+        assert_eq!(
+            TunedConstants::of_profile(Method::OffNac, Profile::Faithful),
+            None
+        );
+        // Before the protocol, one step rule per experiment, shared by the methods it
+        // compares; the protocol makes the rule each method's own axis.
+        for profile in [Profile::TunedSolver1, Profile::TunedFourIterations] {
+            for experiment in [Experiment::Table1, Experiment::Table2, Experiment::Table4] {
+                let rules: Vec<_> = Method::ALL
+                    .into_iter()
+                    .filter(|m| m.experiment() == experiment)
+                    .map(|m| {
+                        std::mem::discriminant(
+                            &TunedConstants::of_profile(m, profile).unwrap().step_size,
+                        )
+                    })
+                    .collect();
+                assert!(rules.len() >= 2);
+                assert!(rules.iter().all(|r| *r == rules[0]), "{experiment:?}");
+            }
         }
     }
 
