@@ -512,6 +512,52 @@ pub fn mechanism_markdown(cells: &[CellResult], master_seed: u64, revision: &str
     )
 }
 
+/// P(a run of the tree better than a run of the flat policy at each alpha), on the per-run
+/// order in episodes, the tree's runs those of `tree` (Table 4's own, another seed stream:
+/// independent samples).
+fn tree_against_flat_markdown(
+    plan: &ExperimentPlan,
+    rows: &[RunRow],
+    tree: &[&RunRow],
+) -> Result<String> {
+    if tree.is_empty() {
+        return Ok(String::new());
+    }
+    let mut md = format!(
+        "\nP(a run of the tree better than a run of the flat policy) on the per-run order (success, then the earlier first pass in episodes), the tree's {} runs of `table4/runs.csv` against each alpha's runs (independent samples, 95 % score interval; descriptive):\n\n| flat alpha | P(tree better) |\n| --- | --- |\n",
+        tree.len()
+    );
+    for m in &plan.methods {
+        let flat = crate::summary::rows_named(rows, &m.name);
+        if flat.is_empty() {
+            continue;
+        }
+        let episodes = tree
+            .iter()
+            .chain(&flat)
+            .map(|r| r.episodes)
+            .max()
+            .unwrap_or(0);
+        let score = |rs: &[&RunRow]| -> Vec<f64> {
+            rs.iter()
+                .map(|r| r.result(Reading::Test).score(episodes))
+                .collect()
+        };
+        let p = probability_of_improvement_interval(
+            &score(tree),
+            &score(&flat),
+            bench_tasks::statistics::Pairing::Independent,
+            0.95,
+        )?;
+        md += &format!(
+            "| {} | {} |\n",
+            m.label.trim_start_matches("flat, plain step, alpha = "),
+            interval_text(&Some(p), 2)
+        );
+    }
+    Ok(md)
+}
+
 /// Runs a study (or a share of it) and, without a share, writes its tables.
 pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
     let plans = match which {
@@ -584,6 +630,17 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
                 })
                 .collect::<Result<Vec<_>>>()?;
             let mut md = mechanism_markdown(&cells, ctx.master_seed, &ctx.revision);
+            // Against the tree's runs of Table 4 in the same directory, where there are some.
+            let claims_table = out.join("table4").join(RUNS_CSV);
+            if claims_table.is_file() {
+                let rows = table::read_csv(&std::fs::read(&claims_table)?)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", claims_table.display()))?;
+                let tree: Vec<&RunRow> = rows
+                    .iter()
+                    .filter(|r| r.method == Method::Hierarchical)
+                    .collect();
+                md += &tree_against_flat_markdown(p, &tables[0], &tree)?;
+            }
             if let Some(plan) = &diagnosed {
                 let mut records = Vec::new();
                 let mut episode_rows = Vec::new();

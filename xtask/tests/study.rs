@@ -72,6 +72,18 @@ fn the_mechanism_study_writes_its_tables_and_resumes() {
         std::fs::read(dir.path().join("mechanism-diagnosed/episodes.csv")).unwrap(),
         before
     );
+    // With tree runs of Table 4 beside it (here the diagnosed ones), the summary compares
+    // them with each alpha.
+    std::fs::create_dir_all(dir.path().join("table4")).unwrap();
+    std::fs::copy(
+        dir.path().join("mechanism-diagnosed/runs.csv"),
+        dir.path().join("table4/runs.csv"),
+    )
+    .unwrap();
+    assert!(study("mechanism", out, &[]).status.success());
+    let summary = std::fs::read_to_string(dir.path().join("mechanism/summary.md")).unwrap();
+    assert!(summary.contains("| 1000000 | "), "{summary}");
+    assert!(summary.contains("P(a run of the tree better"), "{summary}");
     // A diagnostics file of another run is refused, not silently used.
     let a = dir
         .path()
