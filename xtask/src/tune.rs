@@ -761,13 +761,13 @@ fn markdown(record: &TuneRecord) -> String {
     );
     for m in &record.methods {
         s += &format!(
-            "\n## {}\n\n| round | alpha | eps | delta | runs | successes | runaway | max \\|Theta\\| | mean first pass | final reward per step | kept |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+            "\n## {}\n\n| round | alpha | eps | delta | runs | successes | runaway | max \\|Theta\\| | mean first pass | mean steps to the first pass | final reward per step | kept |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
             m.method.name()
         );
         for round in &m.rounds {
             for sc in &round.scores {
                 s += &format!(
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.2e} | {} |\n",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {:.2e} | {} |\n",
                     round.round,
                     sc.candidate.alpha_label(),
                     sc.candidate.damping_label(),
@@ -779,6 +779,9 @@ fn markdown(record: &TuneRecord) -> String {
                         .max_theta
                         .map_or("-".to_string(), |m| format!("{m:.3e}")),
                     sc.score.mean_first_pass,
+                    sc.score
+                        .mean_steps_to_first_pass
+                        .map_or("-".to_string(), |m| format!("{m:.0}")),
                     sc.score.final_reward,
                     if sc.kept { "yes" } else { "" }
                 );

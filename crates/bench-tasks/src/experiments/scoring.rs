@@ -478,6 +478,9 @@ pub struct TrainingScore {
     pub max_theta: Option<f64>,
     /// Mean first-pass episode, a run without a pass counted as the episode budget.
     pub mean_first_pass: f64,
+    /// Mean environment steps to the first pass (up to and including its episode) over the
+    /// runs with a pass; reported, not ranked on.
+    pub mean_steps_to_first_pass: Option<f64>,
     /// Mean over the runs of [`final_average_reward`] (the reward is -1 at a crash, so a run
     /// that crashes later scores closer to 0): the tie-break between candidates that never
     /// pass. Without episodes, -1, the worst reward per step there is.
@@ -501,8 +504,18 @@ impl TrainingScore {
             .iter()
             .filter_map(|r| final_average_reward(&r.as_ref().episodes))
             .collect();
+        let to_first: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| {
+                let o = r.as_ref();
+                o.first_pass
+                    .and_then(|f| o.episodes.get(..=f))
+                    .map(|e| e.iter().map(|e| e.steps as u64).sum::<u64>() as f64)
+            })
+            .collect();
         TrainingScore {
             runs: runs.len(),
+            mean_steps_to_first_pass: (!to_first.is_empty()).then(|| mean(&to_first)),
             successes: runs.iter().filter(|r| r.as_ref().success).count(),
             stable_successes: runs
                 .iter()
@@ -888,6 +901,7 @@ mod tests {
             stable_successes: successes,
             runaway: 0,
             max_theta: None,
+            mean_steps_to_first_pass: None,
             mean_first_pass,
             final_reward,
         }
@@ -927,7 +941,7 @@ mod tests {
             outcome(true, Some(3), &[small.clone(), small.clone()]),
             outcome(true, Some(5), &[large, small.clone()]),
             outcome(false, Some(7), &[small.clone(), small.clone()]),
-            outcome(false, None, &[small.clone(), small]),
+            outcome(false, None, &[small.clone(), small.clone()]),
         ];
         // Crashes after 100 and 400 steps in the last episodes of runs 0 and 1.
         runs[0].episodes[1].steps = 100;
@@ -943,6 +957,15 @@ mod tests {
         assert_eq!(s.max_theta, Some(2e3));
         assert_eq!(s.mean_first_pass, (3.0 + 5.0 + 7.0 + 100.0) / 4.0);
         assert_eq!(s.final_reward, (-0.01 - 0.0025) / 4.0);
+        // The first passes lie beyond these two-episode runs: no steps to count.
+        assert_eq!(s.mean_steps_to_first_pass, None);
+        // A pass in episode 1 of two 10-step episodes, and one in episode 0: 20 and 10.
+        let early = [
+            outcome(true, Some(1), &[small.clone(), small.clone()]),
+            outcome(true, Some(0), &[small.clone(), small.clone()]),
+        ];
+        let s = TrainingScore::of(PolicyForm::Flat32, &early, 100);
+        assert_eq!(s.mean_steps_to_first_pass, Some(15.0));
         // Without episodes, the worst reward per step.
         let bare = outcome(true, None, &[]);
         let s = TrainingScore::of(PolicyForm::Flat4, &[bare], 20);
