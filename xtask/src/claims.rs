@@ -1145,4 +1145,29 @@ mod tests {
             assert!(e.contains("the settings flags"), "{e}");
         }
     }
+
+    /// Every committed claims file with a per-run table beside it is what `claims` computes
+    /// from that table alone (the command's default bootstrap seed, 2026).
+    #[test]
+    fn the_committed_claims_follow_from_their_per_run_tables() {
+        let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/figures/results");
+        let mut checked = 0;
+        for entry in std::fs::read_dir(&results).unwrap() {
+            let dir = entry.unwrap().path();
+            let (claims_file, table_file) = (dir.join("claims.json"), dir.join(RUNS_CSV));
+            if !(claims_file.is_file() && table_file.is_file()) {
+                continue;
+            }
+            let rows = table::read_csv(&std::fs::read(&table_file).unwrap()).unwrap();
+            let committed: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(&claims_file).unwrap()).unwrap();
+            let recomputed = serde_json::to_value(claims_from_rows(&rows, 2026).unwrap()).unwrap();
+            assert_eq!(recomputed, committed, "{}", claims_file.display());
+            checked += 1;
+        }
+        assert!(
+            checked >= 1,
+            "no committed claims file with its per-run table"
+        );
+    }
 }
