@@ -608,7 +608,8 @@ pub fn agreement_from_rows(rows: &[RunRow], seed: u64) -> Result<Vec<Agreement>>
         .collect()
 }
 
-fn interval_text(i: &Option<Interval>, digits: usize) -> String {
+/// An interval as the tables print it: `estimate [low, high]` with `digits` decimals.
+pub(crate) fn interval_text(i: &Option<Interval>, digits: usize) -> String {
     i.map_or("-".to_string(), |i| {
         format!(
             "{:.digits$} [{:.digits$}, {:.digits$}]",
@@ -618,7 +619,7 @@ fn interval_text(i: &Option<Interval>, digits: usize) -> String {
 }
 
 /// Steps in thousands, with the interval.
-fn steps_text(i: &Option<Interval>) -> String {
+pub(crate) fn steps_text(i: &Option<Interval>) -> String {
     i.map_or("-".to_string(), |i| {
         format!(
             "{:.1}k [{:.1}k, {:.1}k]",

@@ -40,6 +40,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use bench_tasks::experiments::{EpisodeDiagnostic, run_diagnosed};
 
 use crate::RunContext;
+use crate::claims::{interval_text, steps_text};
 use crate::experiments::{ExperimentPlan, MethodPlan, Scale, custom_plan};
 use crate::store::{RunId, RunRecord, load_runs, write_and_read_table, write_atomic};
 
@@ -414,26 +415,6 @@ fn own_m(plan: &ExperimentPlan) -> Option<usize> {
         .first()
         .and_then(|m| store_of(&m.settings))
         .map(|(_, m)| m)
-}
-
-fn interval_text(i: &Option<Interval>, digits: usize) -> String {
-    i.map_or("-".to_string(), |i| {
-        format!(
-            "{:.digits$} [{:.digits$}, {:.digits$}]",
-            i.estimate, i.low, i.high
-        )
-    })
-}
-
-fn steps_text(i: &Option<Interval>) -> String {
-    i.map_or("-".to_string(), |i| {
-        format!(
-            "{:.1}k [{:.1}k, {:.1}k]",
-            i.estimate / 1e3,
-            i.low / 1e3,
-            i.high / 1e3
-        )
-    })
 }
 
 fn judgement_text(j: &Option<Judgement>) -> String {
