@@ -285,16 +285,7 @@ fn family(
     let scores: Vec<(Vec<f64>, Vec<f64>)> = sides
         .iter()
         .zip(readings)
-        .map(|((_, xs, ys), &reading)| {
-            // One episode budget per claim: the longer run's.
-            let episodes = xs.iter().chain(ys).map(|r| r.episodes).max().unwrap_or(0);
-            let score = |rows: &[&RunRow]| -> Vec<f64> {
-                rows.iter()
-                    .map(|r| r.result(reading).score(episodes))
-                    .collect()
-            };
-            (score(xs), score(ys))
-        })
+        .map(|((_, xs, ys), &reading)| table::scores(xs, ys, reading))
         .collect();
     let comparisons: Vec<Option<Comparison>> = sides
         .iter()
@@ -567,15 +558,7 @@ pub fn agreement_from_rows(rows: &[RunRow], seed: u64) -> Result<Vec<Agreement>>
         .collect();
     let scores: Vec<(Vec<f64>, Vec<f64>)> = sides
         .iter()
-        .map(|(_, r, c)| {
-            let episodes = r.iter().chain(c).map(|r| r.episodes).max().unwrap_or(0);
-            let score = |rows: &[&RunRow]| -> Vec<f64> {
-                rows.iter()
-                    .map(|r| r.result(Reading::Test).score(episodes))
-                    .collect()
-            };
-            (score(c), score(r))
-        })
+        .map(|(_, r, c)| table::scores(c, r, Reading::Test))
         .collect();
     let comparisons: Vec<Option<Comparison>> = sides
         .iter()

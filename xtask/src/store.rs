@@ -299,17 +299,34 @@ pub fn write_and_read_table(
     path: &Path,
     rows: &[bench_tasks::experiments::table::RunRow],
 ) -> Result<Vec<bench_tasks::experiments::table::RunRow>> {
-    let bytes = bench_tasks::experiments::table::write_csv(rows)?;
-    write_atomic(path, &bytes)?;
-    let read = bench_tasks::experiments::table::read_csv(&std::fs::read(path)?)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    if read != rows {
+    use bench_tasks::experiments::table;
+    write_and_read(
+        path,
+        rows,
+        |r| Ok(table::write_csv(r)?),
+        |b| Ok(table::read_csv(b)?),
+    )
+}
+
+/// Writes `rows` to `path` as `write` encodes them, reads the file back with `read` and
+/// returns what it read, which must be `rows`: the tables the commands publish are computed
+/// from the rows their files hold.
+pub fn write_and_read<T: PartialEq>(
+    path: &Path,
+    rows: &[T],
+    write: impl Fn(&[T]) -> Result<Vec<u8>>,
+    read: impl Fn(&[u8]) -> Result<Vec<T>>,
+) -> Result<Vec<T>> {
+    write_atomic(path, &write(rows)?)?;
+    let back = read(&fs::read(path).with_context(|| format!("reading {}", path.display()))?)
+        .with_context(|| format!("{}", path.display()))?;
+    if back != rows {
         bail!(
-            "{}: the per-run table does not read back to its rows",
+            "{}: the table does not read back to its rows",
             path.display()
         );
     }
-    Ok(read)
+    Ok(back)
 }
 
 /// Writes `DIR/STUDY/runs.csv` for every study directory under `dir` that holds method

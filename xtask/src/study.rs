@@ -93,6 +93,52 @@ fn store_of(settings: &MethodSettings) -> Option<(usize, usize)> {
     }
 }
 
+/// A cell of a study: `settings` under the variant label `variant` (`None`: the method's own
+/// directory), without paper numbers.
+fn cell_plan(variant: Option<String>, label: String, settings: MethodSettings) -> MethodPlan {
+    MethodPlan {
+        name: record::method_dir(settings.method, variant.as_deref()),
+        variant,
+        label,
+        settings,
+        paper: PaperResult {
+            successes: None,
+            mean_first_pass: None,
+        },
+        figure_run: FigureRun::Typical,
+    }
+}
+
+/// A study of `experiment`'s task into directory `name` on seed stream `stream`: `runs` runs
+/// per cell of the experiment's full episode count, or in the quick form 2 runs of its quick
+/// count.
+fn study_plan(
+    name: &'static str,
+    experiment: Experiment,
+    title: &'static str,
+    stream: u64,
+    methods: Vec<MethodPlan>,
+    scale: &Scale,
+    runs: usize,
+) -> Result<ExperimentPlan> {
+    custom_plan(
+        name,
+        experiment,
+        title,
+        stream,
+        methods,
+        scale,
+        RunsAndEpisodes {
+            runs,
+            episodes: experiment.full_scale().episodes,
+        },
+        RunsAndEpisodes {
+            runs: 2,
+            episodes: experiment.quick_scale().episodes,
+        },
+    )
+}
+
 /// The plan of the reuse study on `experiment` (Table 1 or Table 4).
 pub fn reuse_plan(experiment: Experiment, scale: &Scale) -> Result<ExperimentPlan> {
     let (method, name) = match experiment {
@@ -111,18 +157,11 @@ pub fn reuse_plan(experiment: Experiment, scale: &Scale) -> Result<ExperimentPla
     );
     let mut methods = Vec::new();
     for (k, m) in cells {
-        let variant = cell(k, m);
-        methods.push(MethodPlan {
-            name: record::method_dir(method, Some(&variant)),
-            variant: Some(variant),
-            label: format!("K = {k}, M = {m}"),
-            settings: with_reuse(base.clone(), k, m)?,
-            paper: PaperResult {
-                successes: None,
-                mean_first_pass: None,
-            },
-            figure_run: FigureRun::Typical,
-        });
+        methods.push(cell_plan(
+            Some(cell(k, m)),
+            format!("K = {k}, M = {m}"),
+            with_reuse(base.clone(), k, m)?,
+        ));
     }
     if experiment == Experiment::Table1 {
         // On-NAC with beta = 0 under off-NAC's constants: only the algorithm differs.
@@ -132,35 +171,20 @@ pub fn reuse_plan(experiment: Experiment, scale: &Scale) -> Result<ExperimentPla
         {
             c.constants = off.constants.clone();
         }
-        let variant = "off-nac-constants".to_string();
-        methods.push(MethodPlan {
-            name: record::method_dir(Method::OnNacUnbiased, Some(&variant)),
-            variant: Some(variant),
-            label: "on-NAC, beta = 0, off-NAC's constants".into(),
-            settings: on,
-            paper: PaperResult {
-                successes: None,
-                mean_first_pass: None,
-            },
-            figure_run: FigureRun::Typical,
-        });
+        methods.push(cell_plan(
+            Some("off-nac-constants".to_string()),
+            "on-NAC, beta = 0, off-NAC's constants".into(),
+            on,
+        ));
     }
-    let full = experiment.full_scale();
-    custom_plan(
+    study_plan(
         name,
         experiment,
         "off-NAC's store size K and iterations M",
         REUSE_SEED_STREAM,
         methods,
         scale,
-        RunsAndEpisodes {
-            runs: 40,
-            episodes: full.episodes,
-        },
-        RunsAndEpisodes {
-            runs: 2,
-            episodes: experiment.quick_scale().episodes,
-        },
+        40,
     )
 }
 
@@ -176,34 +200,21 @@ pub fn mechanism_plan(scale: &Scale) -> Result<ExperimentPlan> {
             if let LearnerSettings::OffNac(c) = &mut settings.learner {
                 c.constants.step_size = StepSize::Plain { alpha };
             }
-            MethodPlan {
-                name: record::method_dir(Method::Flat32, Some(&variant)),
-                variant: Some(variant),
-                label: format!("flat, plain step, alpha = {alpha}"),
+            cell_plan(
+                Some(variant),
+                format!("flat, plain step, alpha = {alpha}"),
                 settings,
-                paper: PaperResult {
-                    successes: None,
-                    mean_first_pass: None,
-                },
-                figure_run: FigureRun::Typical,
-            }
+            )
         })
         .collect();
-    custom_plan(
+    study_plan(
         "mechanism-flat",
         Experiment::Table4,
         "the flat policy's plain step on Table 4's task",
         MECHANISM_SEED_STREAM,
         methods,
         scale,
-        RunsAndEpisodes {
-            runs: 20,
-            episodes: Experiment::Table4.full_scale().episodes,
-        },
-        RunsAndEpisodes {
-            runs: 2,
-            episodes: Experiment::Table4.quick_scale().episodes,
-        },
+        20,
     )
 }
 
@@ -250,7 +261,7 @@ fn cell_result(name: &str, label: &str, rows: &[&RunRow], seed: u64) -> Result<C
 }
 
 /// The steps scores of rows.
-fn scores(rows: &[&RunRow]) -> Vec<f64> {
+fn steps_scores(rows: &[&RunRow]) -> Vec<f64> {
     rows.iter().map(|r| r.steps_score(Reading::Test)).collect()
 }
 
@@ -304,7 +315,7 @@ pub fn reuse_from_rows(
         };
         family_scores.push(match (by_k(10), by_k(1)) {
             (Some(a), Some(b)) if !a.is_empty() && !b.is_empty() => {
-                Some((scores(&a), scores(&b), table::pairing(&a, &b)))
+                Some((steps_scores(&a), steps_scores(&b), table::pairing(&a, &b)))
             }
             _ => None,
         });
@@ -348,8 +359,8 @@ pub fn reuse_from_rows(
                 if other != k {
                     ps.push(
                         probability_of_improvement_interval(
-                            &scores(r),
-                            &scores(o),
+                            &steps_scores(r),
+                            &steps_scores(o),
                             table::pairing(r, o),
                             0.95,
                         )?
@@ -383,7 +394,7 @@ pub fn reuse_from_rows(
             .map(|m| of(rows, &m.name));
         let k1_against_on_nac = match (k1, on) {
             (Some(a), Some(b)) if !a.is_empty() && !b.is_empty() => {
-                let (x, y) = (scores(&a), scores(&b));
+                let (x, y) = (steps_scores(&a), steps_scores(&b));
                 verdict::judge(
                     &[Some(Comparison {
                         x: &x,
@@ -513,20 +524,10 @@ fn tree_against_flat_markdown(
         if flat.is_empty() {
             continue;
         }
-        let episodes = tree
-            .iter()
-            .chain(&flat)
-            .map(|r| r.episodes)
-            .max()
-            .unwrap_or(0);
-        let score = |rs: &[&RunRow]| -> Vec<f64> {
-            rs.iter()
-                .map(|r| r.result(Reading::Test).score(episodes))
-                .collect()
-        };
+        let (x, y) = table::scores(tree, &flat, Reading::Test);
         let p = probability_of_improvement_interval(
-            &score(tree),
-            &score(&flat),
+            &x,
+            &y,
             bench_tasks::statistics::Pairing::Independent,
             0.95,
         )?;
@@ -681,33 +682,22 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
 pub fn diagnosed_plan(scale: &Scale) -> Result<ExperimentPlan> {
     let methods = [Method::Flat32, Method::Hierarchical]
         .into_iter()
-        .map(|method| MethodPlan {
-            name: method.name().to_string(),
-            variant: None,
-            label: method.entry().label.to_string(),
-            settings: MethodSettings::with_profile(method, Profile::Tuned),
-            paper: PaperResult {
-                successes: None,
-                mean_first_pass: None,
-            },
-            figure_run: FigureRun::Typical,
+        .map(|method| {
+            cell_plan(
+                None,
+                method.entry().label.to_string(),
+                MethodSettings::with_profile(method, Profile::Tuned),
+            )
         })
         .collect();
-    custom_plan(
+    study_plan(
         "mechanism-diagnosed",
         Experiment::Table4,
         "the flat policy and the tree, with the split-half agreement of eta and the KL of each update",
         MECHANISM_SEED_STREAM,
         methods,
         scale,
-        RunsAndEpisodes {
-            runs: 20,
-            episodes: Experiment::Table4.full_scale().episodes,
-        },
-        RunsAndEpisodes {
-            runs: 2,
-            episodes: Experiment::Table4.quick_scale().episodes,
-        },
+        20,
     )
 }
 
@@ -993,24 +983,19 @@ pub fn diagnostic_summary(rows: &[EpisodeRow], episodes: usize) -> Result<Diagno
 
 /// Writes the per-episode rows as CSV and returns them as read back.
 fn write_and_read_episodes(path: &Path, rows: &[EpisodeRow]) -> Result<Vec<EpisodeRow>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for r in rows {
-        w.serialize(r)?;
-    }
-    let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
-    write_atomic(path, &bytes)?;
-    let bytes = std::fs::read(path)?;
-    let mut r = csv::Reader::from_reader(&bytes[..]);
-    let read = r
-        .deserialize()
-        .collect::<Result<Vec<EpisodeRow>, _>>()
-        .with_context(|| format!("{}", path.display()))?;
-    anyhow::ensure!(
-        read == rows,
-        "{}: the table does not read back to its rows",
-        path.display()
-    );
-    Ok(read)
+    let write = |rows: &[EpisodeRow]| -> Result<Vec<u8>> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for r in rows {
+            w.serialize(r)?;
+        }
+        w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))
+    };
+    let read = |bytes: &[u8]| -> Result<Vec<EpisodeRow>> {
+        Ok(csv::Reader::from_reader(bytes)
+            .deserialize()
+            .collect::<Result<Vec<EpisodeRow>, _>>()?)
+    };
+    crate::store::write_and_read(path, rows, write, read)
 }
 
 /// The diagnostic summary in Markdown.

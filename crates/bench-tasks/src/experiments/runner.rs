@@ -77,6 +77,20 @@ pub struct RunOutcome {
     pub success: bool,
 }
 
+impl RunOutcome {
+    /// Environment steps of all the learning episodes.
+    pub fn learning_steps(&self) -> u64 {
+        self.episodes.iter().map(|e| e.steps as u64).sum()
+    }
+
+    /// Environment steps of the learning episodes up to and including the episode of the
+    /// first pass (`None` without a pass).
+    pub fn steps_to_first_pass(&self) -> Option<u64> {
+        let episodes = self.episodes.get(..=self.first_pass?)?;
+        Some(episodes.iter().map(|e| e.steps as u64).sum())
+    }
+}
+
 /// What a run draws from its run seed before its first episode, for a driver of its own
 /// (the Python agent, which steps the task from Python): theta_0, the seed of the task's
 /// start states and the learner's random-number generator. A driver that builds the task with
@@ -315,9 +329,7 @@ where
             Some(last) => learner.split_half_cosine(last.block().clone(), probe)?,
             None => None,
         };
-        let theta = learner.theta();
-        let max_abs_theta = super::max_abs_leaf_coefficient(form, theta)
-            .unwrap_or_else(|| theta.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
+        let max_abs_theta = scoring::max_abs_theta(form, learner.theta());
         out.push(EpisodeDiagnostic {
             episode: record.episode,
             split_half_cosine,
@@ -345,25 +357,32 @@ fn policy_change<P: Policy<Action = usize>>(
     if states == 0 {
         return (0.0, 0.0);
     }
-    let (mut kl, mut changed) = (0.0, 0usize);
-    let (mut lb, mut la) = (vec![0.0; actions], vec![0.0; actions]);
-    for s in encodings.chunks_exact(e) {
-        for a in 0..actions {
-            lb[a] = policy.log_probability(before, s, &a);
-            la[a] = policy.log_probability(after, s, &a);
+    // log pi(a | s) for every action a (row a) at every state, by the policy's batch call,
+    // which computes per-theta quantities (the tree's effective coefficients) once per call.
+    let table = |theta: &[f64]| {
+        let mut out = vec![0.0; actions * states];
+        let mut taken = vec![0usize; states];
+        for (a, row) in out.chunks_exact_mut(states).enumerate() {
+            taken.fill(a);
+            policy.log_probabilities(theta, encodings, &taken, row);
         }
-        kl += lb
-            .iter()
-            .zip(&la)
+        out
+    };
+    let (lb, la) = (table(before), table(after));
+    let at = |l: &[f64], s: usize, a: usize| l[a * states + s];
+    let argmax = |l: &[f64], s: usize| {
+        (0..actions)
+            .max_by(|&i, &j| at(l, s, i).total_cmp(&at(l, s, j)))
+            .unwrap_or(0)
+    };
+    let (mut kl, mut changed) = (0.0, 0usize);
+    for s in 0..states {
+        kl += (0..actions)
+            .map(|a| (at(&lb, s, a), at(&la, s, a)))
             .filter(|(b, _)| b.is_finite())
             .map(|(b, a)| b.exp() * (b - a))
             .sum::<f64>();
-        let argmax = |l: &[f64]| {
-            (0..actions)
-                .max_by(|&i, &j| l[i].total_cmp(&l[j]))
-                .unwrap_or(0)
-        };
-        changed += usize::from(argmax(&lb) != argmax(&la));
+        changed += usize::from(argmax(&lb, s) != argmax(&la, s));
     }
     (kl / states as f64, changed as f64 / states as f64)
 }

@@ -81,6 +81,17 @@ pub fn max_leaf_coefficient(policy: PolicyForm, outcome: &RunOutcome) -> Option<
         .reduce(f64::max)
 }
 
+/// The largest |Theta_i| of one parameter vector of a policy of form `policy`: its leaf
+/// coefficients ([`max_abs_leaf_coefficient`]) where it has leaves, the parameters themselves
+/// for the 4-parameter policy; infinite if a parameter is not finite.
+pub fn max_abs_theta(policy: PolicyForm, theta: &[f64]) -> f64 {
+    if theta.iter().any(|v| !v.is_finite()) {
+        return f64::INFINITY;
+    }
+    max_abs_leaf_coefficient(policy, theta)
+        .unwrap_or_else(|| theta.iter().fold(0.0, |m: f64, v| m.max(v.abs())))
+}
+
 /// Whether a run's largest leaf coefficient ([`max_leaf_coefficient`]) stays within
 /// [`THETA_BOUND`]; NaN does not. No leaves (`None`): within.
 pub fn within_theta_bound(largest: Option<f64>) -> bool {
@@ -186,39 +197,61 @@ impl Summary {
     /// The summary of `runs`.
     pub fn of<R: AsRef<RunOutcome>>(runs: &[R]) -> Summary {
         let firsts: Vec<usize> = runs.iter().filter_map(|r| r.as_ref().first_pass).collect();
+        let finals: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| final_average_reward(&r.as_ref().episodes))
+            .collect();
+        let to_first: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| r.as_ref().steps_to_first_pass().map(|s| s as f64))
+            .collect();
+        let learning: Vec<f64> = runs
+            .iter()
+            .map(|r| r.as_ref().learning_steps() as f64)
+            .collect();
+        let successes = runs.iter().filter(|r| r.as_ref().success).count();
+        Summary::from_values(
+            runs.len(),
+            successes,
+            &firsts,
+            &finals,
+            &to_first,
+            &learning,
+        )
+    }
+
+    /// The summary of `runs` runs of which `successes` succeeded, from the first-pass episodes
+    /// of the runs with a pass, the final rewards per step and the steps to the first pass of
+    /// the runs that have them, and the learning steps of every run: the one computation
+    /// behind [`Summary::of`] and the per-run table's `table::summary`.
+    pub(crate) fn from_values(
+        runs: usize,
+        successes: usize,
+        firsts: &[usize],
+        finals: &[f64],
+        to_first: &[f64],
+        learning: &[f64],
+    ) -> Summary {
         let n = firsts.len() as f64;
-        let mean = (!firsts.is_empty()).then(|| firsts.iter().sum::<usize>() as f64 / n);
-        let sd =
-            mean.map(|m| (firsts.iter().map(|&f| (f as f64 - m).powi(2)).sum::<f64>() / n).sqrt());
+        let mean_first = (!firsts.is_empty()).then(|| firsts.iter().sum::<usize>() as f64 / n);
+        let sd = mean_first
+            .map(|m| (firsts.iter().map(|&f| (f as f64 - m).powi(2)).sum::<f64>() / n).sqrt());
         let range = firsts
             .iter()
             .min()
             .copied()
             .zip(firsts.iter().max().copied());
-        let finals: Vec<f64> = runs
-            .iter()
-            .filter_map(|r| final_average_reward(&r.as_ref().episodes))
-            .collect();
-        let steps = |e: &[EpisodeRecord]| e.iter().map(|e| e.steps as u64).sum::<u64>() as f64;
-        let to_first: Vec<f64> = runs
-            .iter()
-            .filter_map(|r| {
-                let o = r.as_ref();
-                o.first_pass.and_then(|f| o.episodes.get(..=f)).map(steps)
-            })
-            .collect();
-        let learning: Vec<f64> = runs.iter().map(|r| steps(&r.as_ref().episodes)).collect();
         Summary {
-            runs: runs.len(),
-            successes: runs.iter().filter(|r| r.as_ref().success).count(),
+            runs,
+            successes,
             runs_with_a_pass: firsts.len(),
-            mean_first_pass: mean,
+            mean_first_pass: mean_first,
             sd_first_pass: sd,
             range_first_pass: range,
             final_average_reward: (!finals.is_empty())
                 .then(|| finals.iter().sum::<f64>() / finals.len() as f64),
-            mean_steps_to_first_pass: (!to_first.is_empty()).then(|| self::mean(&to_first)),
-            mean_learning_steps: (!learning.is_empty()).then(|| self::mean(&learning)),
+            mean_steps_to_first_pass: (!to_first.is_empty()).then(|| mean(to_first)),
+            mean_learning_steps: (!learning.is_empty()).then(|| mean(learning)),
         }
     }
 }
@@ -506,12 +539,7 @@ impl TrainingScore {
             .collect();
         let to_first: Vec<f64> = runs
             .iter()
-            .filter_map(|r| {
-                let o = r.as_ref();
-                o.first_pass
-                    .and_then(|f| o.episodes.get(..=f))
-                    .map(|e| e.iter().map(|e| e.steps as u64).sum::<u64>() as f64)
-            })
+            .filter_map(|r| r.as_ref().steps_to_first_pass().map(|s| s as f64))
             .collect();
         TrainingScore {
             runs: runs.len(),

@@ -47,7 +47,8 @@ use serde::{Deserialize, Serialize};
 
 use super::record::RunRecord;
 use super::scoring::{
-    RunResult, Summary, THETA_BOUND, final_average_reward, max_leaf_coefficient, within_theta_bound,
+    RunResult, Summary, THETA_BOUND, final_average_reward, max_abs_theta, max_leaf_coefficient,
+    within_theta_bound,
 };
 use super::{Experiment, Method, MethodSettings, PolicyForm};
 use crate::statistics::{Bootstrap, Interval, Pairing, StatisticsError, interquartile_mean, mean};
@@ -143,21 +144,11 @@ impl RunRow {
         let outcome = &record.outcome;
         let policy = record.id.settings.method.policy;
         let leaves = max_leaf_coefficient(policy, outcome);
-        let max_abs_theta = leaves.unwrap_or_else(|| {
-            outcome
-                .episodes
-                .iter()
-                .flat_map(|e| e.theta.iter())
-                .map(|v| {
-                    if v.is_finite() {
-                        v.abs()
-                    } else {
-                        f64::INFINITY
-                    }
-                })
-                .fold(0.0, f64::max)
-        });
-        let steps = |episodes: &[nac::EpisodeRecord]| episodes.iter().map(|e| e.steps as u64).sum();
+        let max_abs_theta = outcome
+            .episodes
+            .iter()
+            .map(|e| max_abs_theta(policy, &e.theta))
+            .fold(0.0, f64::max);
         RunRow {
             experiment: record.id.experiment,
             method: record.id.method,
@@ -168,11 +159,8 @@ impl RunRow {
             episodes: record.id.settings.episodes,
             success: outcome.success,
             first_pass: outcome.first_pass,
-            steps_to_first_pass: outcome
-                .first_pass
-                .and_then(|f| outcome.episodes.get(..=f))
-                .map(steps),
-            learning_steps: steps(&outcome.episodes),
+            steps_to_first_pass: outcome.steps_to_first_pass(),
+            learning_steps: outcome.learning_steps(),
             test_steps: outcome.evaluation.steps,
             max_abs_theta,
             bounded: within_theta_bound(leaves),
@@ -314,10 +302,6 @@ pub fn read_csv(bytes: &[u8]) -> Result<Vec<RunRow>, TableError> {
 /// records.
 pub fn summary(rows: &[&RunRow]) -> Summary {
     let firsts: Vec<usize> = rows.iter().filter_map(|r| r.first_pass).collect();
-    let n = firsts.len() as f64;
-    let mean_first = (!firsts.is_empty()).then(|| firsts.iter().sum::<usize>() as f64 / n);
-    let sd = mean_first
-        .map(|m| (firsts.iter().map(|&f| (f as f64 - m).powi(2)).sum::<f64>() / n).sqrt());
     let finals: Vec<f64> = rows
         .iter()
         .filter_map(|r| r.final_reward_per_step)
@@ -327,22 +311,15 @@ pub fn summary(rows: &[&RunRow]) -> Summary {
         .filter_map(|r| r.steps_to_first_pass.map(|s| s as f64))
         .collect();
     let learning: Vec<f64> = rows.iter().map(|r| r.learning_steps as f64).collect();
-    Summary {
-        runs: rows.len(),
-        successes: rows.iter().filter(|r| r.success).count(),
-        runs_with_a_pass: firsts.len(),
-        mean_first_pass: mean_first,
-        sd_first_pass: sd,
-        range_first_pass: firsts
-            .iter()
-            .min()
-            .copied()
-            .zip(firsts.iter().max().copied()),
-        final_average_reward: (!finals.is_empty())
-            .then(|| finals.iter().sum::<f64>() / finals.len() as f64),
-        mean_steps_to_first_pass: (!to_first.is_empty()).then(|| mean(&to_first)),
-        mean_learning_steps: (!learning.is_empty()).then(|| mean(&learning)),
-    }
+    let successes = rows.iter().filter(|r| r.success).count();
+    Summary::from_values(
+        rows.len(),
+        successes,
+        &firsts,
+        &finals,
+        &to_first,
+        &learning,
+    )
 }
 
 /// The environment steps to the first pass of one method's rows (the runs with a pass), with
@@ -381,6 +358,19 @@ impl StepsSummary {
             iqm: Some(bootstrap.interval(&[&steps], interquartile_mean, rng)?),
         })
     }
+}
+
+/// The per-run scores ([`RunRow::score`]'s order under `reading`) of two sets of rows to be
+/// compared, on one episode budget, the longest run's of either: a run without a pass earns
+/// the same on both sides.
+pub fn scores(x: &[&RunRow], y: &[&RunRow], reading: Reading) -> (Vec<f64>, Vec<f64>) {
+    let episodes = x.iter().chain(y).map(|r| r.episodes).max().unwrap_or(0);
+    let score = |rows: &[&RunRow]| -> Vec<f64> {
+        rows.iter()
+            .map(|r| r.result(reading).score(episodes))
+            .collect()
+    };
+    (score(x), score(y))
 }
 
 /// How the runs of two methods are related: [`Pairing::Paired`] where run i of each has the

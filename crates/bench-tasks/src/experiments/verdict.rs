@@ -176,13 +176,14 @@ pub fn judge(
 ) -> Result<Vec<Option<Judgement>>, StatisticsError> {
     rule.validate()?;
     let m = family.iter().flatten().count();
+    let mut intervals = Vec::with_capacity(m);
     let mut p_difference = Vec::with_capacity(m);
     let mut p_equivalence = Vec::with_capacity(m);
     for c in family.iter().flatten() {
         let interval =
             |confidence| probability_of_improvement_interval(c.x, c.y, c.pairing, confidence);
         // Errors surface once, here, and not inside the searches.
-        interval(1.0 - rule.alpha)?;
+        intervals.push(interval(1.0 - rule.alpha)?);
         p_difference.push(smallest_level(
             |a| interval(1.0 - a).is_ok_and(|i| i.low > 0.5 || i.high < 0.5),
             1.0,
@@ -202,8 +203,7 @@ pub fn judge(
         .iter()
         .map(|c| {
             let Some(c) = c else { return Ok(None) };
-            let interval =
-                probability_of_improvement_interval(c.x, c.y, c.pairing, 1.0 - rule.alpha)?;
+            let interval = intervals[k];
             let simultaneous = probability_of_improvement_interval(
                 c.x,
                 c.y,
