@@ -468,9 +468,9 @@ fn cells_markdown(cells: &[CellResult]) -> String {
 }
 
 /// `reuse/verdicts.md`.
-pub fn reuse_markdown(v: &ReuseVerdicts, master_seed: u64, revision: &str) -> String {
+pub fn reuse_markdown(v: &ReuseVerdicts, master_seed: u64, provenance: &str) -> String {
     let mut s = format!(
-        "# The reuse study\n\nMaster seed {master_seed}, the reuse study's seed stream; runs computed by `{revision}`. One row per run in `reuse-table1/runs.csv` and `reuse-table4/runs.csv`, from which every number here is computed. The per-run order: success (the test) first, then fewer environment steps to the first pass. P with the rank-based score interval, paired by seed. The family of the two K = 10 against K = 1 comparisons with Holm's correction at {}; equivalence margin [{}, {}].\n",
+        "# The reuse study\n\nMaster seed {master_seed}, the reuse study's seed stream; {provenance}. One row per run in `reuse-table1/runs.csv` and `reuse-table4/runs.csv`, from which every number here is computed. The per-run order: success (the test) first, then fewer environment steps to the first pass. P with the rank-based score interval, paired by seed. The family of the two K = 10 against K = 1 comparisons with Holm's correction at {}; equivalence margin [{}, {}].\n",
         v.rule.alpha, v.rule.margin_low, v.rule.margin_high
     );
     for t in &v.tasks {
@@ -496,10 +496,25 @@ pub fn reuse_markdown(v: &ReuseVerdicts, master_seed: u64, revision: &str) -> St
     s
 }
 
+/// Where a study's numbers come from: the revisions named in its run files and, when the
+/// summary is written by another revision (runs read with `--any-revision`), that one too.
+pub fn provenance(runs: &std::collections::BTreeSet<String>, summary: &str) -> String {
+    let names = runs
+        .iter()
+        .map(|r| format!("`{r}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if runs.len() == 1 && runs.contains(summary) {
+        format!("runs computed by {names}")
+    } else {
+        format!("runs computed by {names}; this summary written by `{summary}` from their files")
+    }
+}
+
 /// The mechanism study's summary.
-pub fn mechanism_markdown(cells: &[CellResult], master_seed: u64, revision: &str) -> String {
+pub fn mechanism_markdown(cells: &[CellResult], master_seed: u64, provenance: &str) -> String {
     format!(
-        "# Table 4's mechanism: the flat policy's step\n\nMaster seed {master_seed}, the mechanism study's seed stream; runs computed by `{revision}`. One row per run in `mechanism-flat/runs.csv`.\n\n{}",
+        "# Table 4's mechanism: the flat policy's step\n\nMaster seed {master_seed}, the mechanism study's seed stream; {provenance}. One row per run in `mechanism-flat/runs.csv`.\n\n{}",
         cells_markdown(cells)
     )
 }
@@ -576,10 +591,17 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
     }
     let out = ctx.out.as_path();
     let mut tables = Vec::new();
+    // The revisions named in the run files (several only under --any-revision).
+    let mut revisions = std::collections::BTreeSet::new();
     for p in &plans {
         let mut rows = Vec::new();
         for m in &p.methods {
             let runs = load_runs(out, p.name, &m.name)?;
+            revisions.extend(
+                runs.iter()
+                    .filter(|r| r.id.run < p.runs)
+                    .map(|r| r.id.revision.clone()),
+            );
             rows.extend(runs.iter().filter(|r| r.id.run < p.runs).map(RunRow::of));
         }
         tables.push(write_and_read_table(
@@ -590,7 +612,7 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
     match which {
         Which::Reuse => {
             let v = reuse_from_rows(&plans, &tables, ctx.master_seed)?;
-            let md = reuse_markdown(&v, ctx.master_seed, &ctx.revision);
+            let md = reuse_markdown(&v, ctx.master_seed, &provenance(&revisions, &ctx.revision));
             let dir = out.join("reuse");
             write_atomic(&dir.join("verdicts.json"), &serde_json::to_vec_pretty(&v)?)?;
             write_atomic(&dir.join("verdicts.md"), md.as_bytes())?;
@@ -611,7 +633,9 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
                     )
                 })
                 .collect::<Result<Vec<_>>>()?;
-            let mut md = mechanism_markdown(&cells, ctx.master_seed, &ctx.revision);
+            // The summary's parts after its table, so that its header can name the revisions
+            // of every run it reads, the diagnosed ones too.
+            let mut md = String::new();
             // Against the tree's runs of Table 4 in the same directory, where there are some.
             let claims_table = out.join("table4").join(RUNS_CSV);
             if claims_table.is_file() {
@@ -639,6 +663,7 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
                             .with_context(|| {
                                 format!("{} run {run} of {} is missing", m.name, plan.name)
                             })?;
+                        revisions.insert(record.id.revision.clone());
                         let row = RunRow::of(&record);
                         episode_rows.extend(file.episodes.iter().map(|d| EpisodeRow {
                             method: record.id.method,
@@ -665,6 +690,11 @@ pub fn run(ctx: &RunContext, which: Which, scale: &Scale) -> Result<()> {
                 )?;
                 md += &diagnostic_markdown(&summary);
             }
+            let md = mechanism_markdown(
+                &cells,
+                ctx.master_seed,
+                &provenance(&revisions, &ctx.revision),
+            ) + &md;
             let dir = out.join("mechanism");
             write_atomic(
                 &dir.join("summary.json"),
@@ -1156,6 +1186,18 @@ mod tests {
     }
 
     #[test]
+    fn a_summary_names_the_revisions_of_its_runs_and_its_own_when_it_differs() {
+        let one: std::collections::BTreeSet<String> = ["aaa".to_string()].into();
+        assert_eq!(provenance(&one, "aaa"), "runs computed by `aaa`");
+        assert_eq!(
+            provenance(&one, "bbb"),
+            "runs computed by `aaa`; this summary written by `bbb` from their files"
+        );
+        let two: std::collections::BTreeSet<String> = ["aaa".to_string(), "bbb".to_string()].into();
+        assert!(provenance(&two, "bbb").starts_with("runs computed by `aaa`, `bbb`; this summary"));
+    }
+
+    #[test]
     fn the_reuse_verdicts_judge_k10_against_k1_on_both_tasks() {
         let plans = [
             reuse_plan(Experiment::Table1, &scale()).unwrap(),
@@ -1197,7 +1239,7 @@ mod tests {
         // K = 1 against on-NAC: judged on its own (a family of one).
         assert_eq!(v.tasks[0].k1_against_on_nac.unwrap().family, 1);
         assert!(v.tasks[1].k1_against_on_nac.is_none());
-        let md = reuse_markdown(&v, 2028, "rev");
+        let md = reuse_markdown(&v, 2028, "runs computed by `rev`");
         assert!(md.contains("the best K: 10"), "{md}");
     }
 
