@@ -1,4 +1,5 @@
-"""Off-NAC and on-NAC as agents for any Gymnasium environment, shaped like Stable-Baselines3.
+"""Off-NAC, on-NAC and the episodic policy-gradient baselines (REINFORCE, GPOMDP, eNAC) as
+agents for any Gymnasium environment, shaped like Stable-Baselines3.
 
 The Rust learner does the learning (trajectory store, importance weights, critic, step rules,
 exploration meta-control, start weights, feature map, observation normaliser); Python only
@@ -27,7 +28,7 @@ from gymnasium import spaces
 
 from . import _native
 
-__all__ = ["OffNAC", "OnNAC", "FEATURES"]
+__all__ = ["OffNAC", "OnNAC", "Reinforce", "GPOMDP", "ENAC", "FEATURES"]
 
 #: The feature maps and their parameters (``features={"name": "fourier", "order": 3}``).
 FEATURES = {
@@ -318,6 +319,61 @@ class OnNAC(_Agent):
     the same arguments as :class:`OffNAC` but ``capacity``, ``iterations`` and ``sigma``."""
 
     _method = "on"
+
+
+class _Baseline(_Agent):
+    """What the episodic policy-gradient baselines share (``docs/baselines.md``)."""
+
+    @classmethod
+    def paper(
+        cls, method: str | None = None, seed: int = 0, profile: str = "tuned", env: gym.Env | None = None,
+        **constants: Any,
+    ) -> "_Agent":
+        """The baseline on the crank course under the paper's protocol, from the start of
+        Table 1's off-NAC run ``seed`` (the flat CPG policy, its theta_0, task seed and random
+        numbers, its gamma and T); the step rule and the baseline's constants from
+        ``constants``. ``method`` and ``profile`` must be left out (the class is the method)."""
+        from .envs import CrankCoursePaperEnv
+
+        if method is not None or profile != "tuned":
+            raise ValueError(f"{cls.__name__}.paper takes the seed and constants only")
+        native = _native.NativeAgent.paper_baseline(cls._method, int(seed), dict(constants))
+        if env is None:
+            env = gym.make("offnac:OffNac/CrankCoursePaper-v0")
+        if not isinstance(env.unwrapped, CrankCoursePaperEnv):
+            raise ValueError(f"env: the paper's run needs OffNac/CrankCoursePaper-v0, got {env}")
+        agent = cls(None, seed=int(seed), _native_agent=native, _spaces=(env.observation_space, env.action_space))
+        agent.constants = dict(constants)
+        agent.env = env
+        agent.method = cls._method
+        agent._paper = True
+        return agent
+
+
+class Reinforce(_Baseline):
+    """REINFORCE with the optimal constant baseline per component (Williams 1992; Peters and
+    Schaal 2008): an update after every ``episodes_per_update`` (10) episodes of the target
+    policy, g = (1/N) sum_i G_i (R_i - b). The same arguments as :class:`OffNAC` for the
+    environment, features, seed and step rule (``step``, ``alpha``, ``damping``, ``gamma``,
+    ``max_steps``); its own are ``episodes_per_update``, ``baseline`` (True) and, for
+    :class:`ENAC`, ``ridge`` (1e-6 per episode)."""
+
+    _method = "reinforce"
+
+
+class GPOMDP(_Baseline):
+    """GPOMDP (Baxter and Bartlett 2001) with the optimal time-dependent baseline per
+    component: each reward weighted by the score of the actions before it. Arguments as
+    :class:`Reinforce`."""
+
+    _method = "gpomdp"
+
+
+class ENAC(_Baseline):
+    """Episodic natural actor-critic (Peters and Schaal 2008): the natural gradient w from
+    the least-squares fit R_i ~ G_i' w + J over the batch. Arguments as :class:`Reinforce`."""
+
+    _method = "enac"
 
 
 class _SpacesOnly:

@@ -2,6 +2,7 @@
 //! runs, files, progress bars, tables and figures; the learning lives in the library crates.
 //! Only this crate touches files and the terminal.
 
+mod benchmark;
 mod claims;
 mod cluster;
 mod experiments;
@@ -246,6 +247,10 @@ enum Command {
     /// The claims table (the paper's three comparisons, with intervals and verdicts) from the
     /// run files in DIR.
     Claims(claims::ClaimsArgs),
+    /// Off-NAC against the methods a user would use instead (on-NAC, REINFORCE, GPOMDP, eNAC,
+    /// CMA-ES, MushroomRL's and Stable-Baselines3's) on Gymnasium's standard tasks and the
+    /// crank course, in environment steps (docs/benchmarks.md).
+    Benchmark(benchmark::BenchmarkArgs),
 }
 
 fn main() -> Result<()> {
@@ -266,6 +271,7 @@ fn main() -> Result<()> {
         Command::Replay(args) => replay::run(&args),
         Command::Tune(args) => tune::run(&args),
         Command::Claims(args) => claims::run(&args),
+        Command::Benchmark(args) => benchmark::run(&args),
     }
 }
 

@@ -261,7 +261,7 @@ impl Default for LearningConstants {
 impl LearningConstants {
     /// Checks alpha > 0 and T >= 1 here, and the critic's constants through lstdq
     /// ([`LstdParams::new`], [`SolveOptions::new`]); returns them in lstdq's form.
-    fn validate(
+    pub(crate) fn validate(
         &self,
         restart: RestartConvention,
     ) -> Result<(LstdParams, SolveOptions), ConfigError> {

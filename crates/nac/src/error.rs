@@ -3,11 +3,12 @@
 
 use lstdq::LstdError;
 
-/// A hyper-parameter outside its range, found by [`OffNacConfig::validate`] or
-/// [`OnNacConfig::validate`].
+/// A hyper-parameter outside its range, found by [`OffNacConfig::validate`],
+/// [`OnNacConfig::validate`] or [`PolicyGradientConfig::validate`].
 ///
 /// [`OffNacConfig::validate`]: crate::OffNacConfig::validate
 /// [`OnNacConfig::validate`]: crate::OnNacConfig::validate
+/// [`PolicyGradientConfig::validate`]: crate::PolicyGradientConfig::validate
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ConfigError {
@@ -77,6 +78,15 @@ pub enum ConfigError {
     /// The episode length T is zero.
     #[error("the maximum episode length T must be at least 1 step")]
     ZeroMaxSteps,
+    /// N, the number of episodes per update of a Monte-Carlo policy gradient, is zero.
+    #[error("the number N of episodes per policy-gradient update must be at least 1")]
+    ZeroEpisodesPerUpdate,
+    /// The ridge of eNAC's regression is negative or not finite.
+    #[error("the eNAC ridge = {ridge} must be finite and >= 0")]
+    InvalidRidge {
+        /// The ridge.
+        ridge: f64,
+    },
     /// A constant of the critic (gamma, lambda, delta, the condition limit) outside the range
     /// lstdq accepts; lstdq's error names the constant and its range.
     #[error(transparent)]

@@ -11,7 +11,10 @@
 //!   driven one [`Learner::run_episode`] at a time, each returning an [`EpisodeRecord`]
 //!   with every policy-improvement iteration's outcome ([`Iteration`]);
 //! - [`OnNac`] with [`OnNacConfig`], the on-policy baseline; both learners implement
-//!   [`Learner`] and share their step rule and critic constants ([`LearningConstants`]).
+//!   [`Learner`] and share their step rule and critic constants ([`LearningConstants`]);
+//! - [`PolicyGradient`] with [`PolicyGradientConfig`], the episodic Monte-Carlo baselines
+//!   (REINFORCE, GPOMDP and eNAC, [`GradientEstimator`]): one update per batch of N episodes
+//!   of the target policy, with the same [`Learner`] interface and step rules.
 //!
 //! The critic is `lstdq`'s off-policy LSTD-Q(lambda) (section 2.4); its coefficients on the
 //! compatible features are the natural gradient eta (Algorithm 2, line 30).
@@ -75,6 +78,7 @@ mod blocks;
 mod collect;
 mod config;
 mod environment;
+mod episodic;
 mod error;
 mod estimate;
 mod features;
@@ -98,6 +102,9 @@ pub use config::{
     StepSize, ValidOffNacConfig, ValidOnNacConfig,
 };
 pub use environment::{Environment, Step, StepInfo};
+pub use episodic::{
+    GradientEstimator, PolicyGradient, PolicyGradientConfig, ValidPolicyGradientConfig,
+};
 pub use error::{ConfigError, NacError};
 pub use features::{
     Bounds, FeatureMap, Featurised, FourierBasis, LinearBasis, MAX_FEATURES, RadialBasis,

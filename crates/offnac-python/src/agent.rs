@@ -1,5 +1,6 @@
-//! The learner behind `offnac.agents.OffNAC` and `offnac.agents.OnNAC`: nac's off-NAC
-//! (Algorithm 2) or on-NAC driving a Gymnasium environment that Python steps.
+//! The learner behind `offnac.agents.OffNAC`, `OnNAC`, `Reinforce`, `GPOMDP` and `ENAC`:
+//! nac's off-NAC (Algorithm 2), on-NAC or an episodic policy-gradient baseline
+//! (`nac::PolicyGradient`) driving a Gymnasium environment that Python steps.
 //!
 //! Everything that learns is Rust: the trajectory store, the importance weights, the critic,
 //! the step rules, the exploration meta-control and the start weights, and also the feature
@@ -15,9 +16,10 @@ use bench_tasks::experiments::{
 use hier_policy::{CpgObservation, FlatCpgPolicy};
 use nac::{
     ActionBounds, Bounds, DeltaScale, EpisodeRecord, Exploration, FeatureMap, Featurised,
-    FourierBasis, Iteration, Learner, LearningConstants, LinearBasis, LinearGaussian,
-    LinearSoftmax, NacError, OffNac, OffNacConfig, OnNac, OnNacConfig, Policy, RadialBasis,
-    RunningNormaliser, Step, StepInfo, StepSize, TileCoding,
+    FourierBasis, GradientEstimator, Iteration, Learner, LearningConstants, LinearBasis,
+    LinearGaussian, LinearSoftmax, NacError, OffNac, OffNacConfig, OnNac, OnNacConfig, Policy,
+    PolicyGradient, PolicyGradientConfig, RadialBasis, RunningNormaliser, Step, StepInfo, StepSize,
+    TileCoding,
 };
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -26,7 +28,7 @@ use pyo3::types::{PyBool, PyDict, PyString, PyTuple};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-type Map = Box<dyn FeatureMap + Send + Sync>;
+pub(crate) type Map = Box<dyn FeatureMap + Send + Sync>;
 type Discrete = Featurised<Map, LinearSoftmax>;
 type Continuous = Featurised<Map, LinearGaussian>;
 
@@ -43,6 +45,9 @@ enum Inner {
     OnContinuous(OnNac<Continuous>),
     OffPaper(OffNac<FlatCpgPolicy>),
     OnPaper(OnNac<FlatCpgPolicy>),
+    PgDiscrete(PolicyGradient<Discrete>),
+    PgContinuous(PolicyGradient<Continuous>),
+    PgPaper(PolicyGradient<FlatCpgPolicy>),
 }
 
 /// Calls `$body` with `$l` bound to the learner, whatever its type.
@@ -55,6 +60,9 @@ macro_rules! with_learner {
             Inner::OnContinuous($l) => $body,
             Inner::OffPaper($l) => $body,
             Inner::OnPaper($l) => $body,
+            Inner::PgDiscrete($l) => $body,
+            Inner::PgContinuous($l) => $body,
+            Inner::PgPaper($l) => $body,
         }
     };
 }
@@ -115,7 +123,7 @@ fn count(constants: &Bound<'_, PyDict>, name: &str, default: usize) -> PyResult<
     }
 }
 
-fn value_error(e: impl std::fmt::Display) -> PyErr {
+pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
@@ -173,7 +181,7 @@ fn learning_constants(constants: &Bound<'_, PyDict>) -> PyResult<LearningConstan
 }
 
 /// The feature map named by `spec` (a dict with "name" and its parameters) over `bounds`.
-fn feature_map(spec: &Bound<'_, PyDict>, bounds: Bounds) -> PyResult<Map> {
+pub(crate) fn feature_map(spec: &Bound<'_, PyDict>, bounds: Bounds) -> PyResult<Map> {
     let name: String = match spec.get_item("name")? {
         Some(v) => v.extract()?,
         None => "linear".into(),
@@ -260,8 +268,47 @@ fn on_config(
     .map_err(value_error)
 }
 
-/// The learner of `method` ("off" or "on") for `policy` from `theta0`, as the variant that
-/// `off` or `on` makes of it.
+/// The episodic baseline's configuration: the shared constants, the estimator, N, whether it
+/// uses its baseline and eNAC's ridge.
+fn pg_config(
+    constants: &Bound<'_, PyDict>,
+    shared: LearningConstants,
+    estimator: GradientEstimator,
+) -> PyResult<nac::ValidPolicyGradientConfig> {
+    let defaults = PolicyGradientConfig::default();
+    let baseline = match constants.get_item("baseline")? {
+        None => defaults.baseline,
+        Some(v) => v.extract::<bool>().map_err(|_| {
+            PyValueError::new_err(format!("baseline must be True or False, got {v}"))
+        })?,
+    };
+    PolicyGradientConfig {
+        constants: shared,
+        estimator,
+        episodes_per_update: count(
+            constants,
+            "episodes_per_update",
+            defaults.episodes_per_update,
+        )?,
+        baseline,
+        ridge: constant(constants, "ridge", defaults.ridge)?,
+    }
+    .validate()
+    .map_err(value_error)
+}
+
+/// The estimator of a baseline's method name, None for "off" and "on".
+fn estimator(method: &str) -> Option<GradientEstimator> {
+    match method {
+        "reinforce" => Some(GradientEstimator::Reinforce),
+        "gpomdp" => Some(GradientEstimator::Gpomdp),
+        "enac" => Some(GradientEstimator::Enac),
+        _ => None,
+    }
+}
+
+/// The learner of `method` ("off", "on" or a baseline's name) for `policy` from `theta0`, as
+/// the variant that `off`, `on` or `pg` makes of it.
 fn learner<P: Policy>(
     method: &str,
     policy: P,
@@ -270,12 +317,32 @@ fn learner<P: Policy>(
     shared: LearningConstants,
     off: fn(OffNac<P>) -> Inner,
     on: fn(OnNac<P>) -> Inner,
+    pg: fn(PolicyGradient<P>) -> Inner,
 ) -> PyResult<Inner> {
-    Ok(if method == "off" {
-        off(OffNac::new(policy, theta0, off_config(constants, shared)?).map_err(value_error)?)
-    } else {
-        on(OnNac::new(policy, theta0, on_config(constants, shared)?).map_err(value_error)?)
+    Ok(match (method, estimator(method)) {
+        ("off", _) => {
+            off(OffNac::new(policy, theta0, off_config(constants, shared)?).map_err(value_error)?)
+        }
+        (_, Some(e)) => pg(
+            PolicyGradient::new(policy, theta0, pg_config(constants, shared, e)?)
+                .map_err(value_error)?,
+        ),
+        _ => on(OnNac::new(policy, theta0, on_config(constants, shared)?).map_err(value_error)?),
     })
+}
+
+/// The method names the agent accepts.
+const METHODS: [&str; 5] = ["off", "on", "reinforce", "gpomdp", "enac"];
+
+/// The Python class of a method name, for messages.
+fn class_name(method: &str) -> &'static str {
+    match method {
+        "off" => "OffNAC",
+        "on" => "OnNAC",
+        "reinforce" => "Reinforce",
+        "gpomdp" => "GPOMDP",
+        _ => "ENAC",
+    }
 }
 
 /// Refuses keyword arguments the agent does not know, naming them.
@@ -291,18 +358,22 @@ fn check_names(constants: &Bound<'_, PyDict>, method: &str) -> PyResult<()> {
         "delta",
         "max_steps",
     ];
-    let own: &[&str] = if method == "off" {
-        &["capacity", "initial_trajectories", "iterations", "sigma"]
-    } else {
-        &["beta"]
+    let own: &[&str] = match method {
+        "off" => &["capacity", "initial_trajectories", "iterations", "sigma"],
+        "on" => &["beta"],
+        _ => &["episodes_per_update", "baseline", "ridge"],
     };
     for (key, value) in constants.iter() {
         let key: String = key.extract()?;
         if !(SHARED.contains(&key.as_str()) || own.contains(&key.as_str())) {
             return Err(PyValueError::new_err(format!(
                 "unknown constant {key:?} for {}",
-                if method == "off" { "OffNAC" } else { "OnNAC" }
+                class_name(method)
             )));
+        }
+        if key == "baseline" {
+            // A flag, checked by pg_config.
+            continue;
         }
         // A number (not a bool, which Python would take for 0 or 1) or, for the rules, a name.
         let number = !value.is_instance_of::<PyBool>()
@@ -341,9 +412,9 @@ impl NativeAgent {
         constants: &Bound<'_, PyDict>,
         seed: u64,
     ) -> PyResult<Self> {
-        if method != "off" && method != "on" {
+        if !METHODS.contains(&method) {
             return Err(PyValueError::new_err(format!(
-                "method must be \"off\" or \"on\", got {method:?}"
+                "method must be one of {METHODS:?}, got {method:?}"
             )));
         }
         check_names(constants, method)?;
@@ -402,6 +473,7 @@ impl NativeAgent {
                     shared,
                     Inner::OffDiscrete,
                     Inner::OnDiscrete,
+                    Inner::PgDiscrete,
                 )?;
                 (inner, None)
             }
@@ -429,6 +501,7 @@ impl NativeAgent {
                     shared,
                     Inner::OffContinuous,
                     Inner::OnContinuous,
+                    Inner::PgContinuous,
                 )?;
                 (inner, Some(bounds))
             }
@@ -464,6 +537,54 @@ impl NativeAgent {
         Ok(Self {
             state: Mutex::new(State {
                 inner,
+                rng: start.learner_rng,
+                normaliser: None,
+                action_bounds: None,
+                reset_seed: Some(start.task_seed),
+                resume: None,
+                paper: true,
+                steps: 0,
+                env_return: 0.0,
+                env_length: 0,
+            }),
+            observation_dim: 3,
+            discrete: Some(2),
+            task_seed: Some(start.task_seed),
+        })
+    }
+
+    /// An episodic policy-gradient baseline (`method` "reinforce", "gpomdp" or "enac") on
+    /// the crank course under the paper's protocol, from the start of Table 1's off-NAC run
+    /// `seed`: the four-parameter flat CPG policy, the same theta_0, task seed and random
+    /// numbers, and its gamma and T unless `constants` sets them. The step rule and the
+    /// baseline's own constants come from `constants`, as for the constructor.
+    #[staticmethod]
+    #[pyo3(signature = (method, seed, constants))]
+    fn paper_baseline(method: &str, seed: u64, constants: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let Some(e) = estimator(method) else {
+            return Err(PyValueError::new_err(format!(
+                "method must be \"reinforce\", \"gpomdp\" or \"enac\", got {method:?}"
+            )));
+        };
+        check_names(constants, method)?;
+        let (settings, start, _) = paper_start("off-nac", seed, "tuned")?;
+        let mut shared = learning_constants(constants)?;
+        let paper = settings.constants();
+        if constants.get_item("gamma")?.is_none() {
+            shared.gamma = paper.gamma;
+        }
+        if constants.get_item("max_steps")?.is_none() {
+            shared.max_steps = paper.max_steps;
+        }
+        let learner = PolicyGradient::new(
+            FlatCpgPolicy::four(),
+            start.theta0.clone(),
+            pg_config(constants, shared, e)?,
+        )
+        .map_err(value_error)?;
+        Ok(Self {
+            state: Mutex::new(State {
+                inner: Inner::PgPaper(learner),
                 rng: start.learner_rng,
                 normaliser: None,
                 action_bounds: None,
@@ -534,6 +655,9 @@ impl NativeAgent {
                 Inner::OnContinuous(l) => l.run_episode(&mut Continuous_(&mut task), rng),
                 Inner::OffPaper(l) => l.run_episode(&mut Paper(&mut task), rng),
                 Inner::OnPaper(l) => l.run_episode(&mut Paper(&mut task), rng),
+                Inner::PgDiscrete(l) => l.run_episode(&mut task, rng),
+                Inner::PgContinuous(l) => l.run_episode(&mut Continuous_(&mut task), rng),
+                Inner::PgPaper(l) => l.run_episode(&mut Paper(&mut task), rng),
             }
             .map_err(learner_error)?;
             Ok((record, task.finished))
@@ -579,9 +703,18 @@ impl NativeAgent {
                 state.action_bounds.as_ref(),
                 &mut state.rng,
             ),
-            Inner::OffPaper(_) | Inner::OnPaper(_) => Err(PyValueError::new_err(
-                "predict is not available for the paper's crank agent",
-            )),
+            Inner::PgDiscrete(l) => discrete_action(py, l, &x, deterministic, &mut state.rng),
+            Inner::PgContinuous(l) => continuous_action(
+                py,
+                l,
+                &x,
+                deterministic,
+                state.action_bounds.as_ref(),
+                &mut state.rng,
+            ),
+            Inner::OffPaper(_) | Inner::OnPaper(_) | Inner::PgPaper(_) => Err(
+                PyValueError::new_err("predict is not available for the paper's crank agent"),
+            ),
         }
     }
 
@@ -680,7 +813,11 @@ fn continuous_action<'py, L: Learner<Policy = Continuous>>(
 
 /// An observation as a vector of `dim` finite numbers; a `ValueError` names `what`
 /// otherwise.
-fn observation_vector(o: &Bound<'_, PyAny>, dim: usize, what: &str) -> PyResult<Vec<f64>> {
+pub(crate) fn observation_vector(
+    o: &Bound<'_, PyAny>,
+    dim: usize,
+    what: &str,
+) -> PyResult<Vec<f64>> {
     let x: Vec<f64> = if let Ok(a) = o.extract::<PyReadonlyArray1<f64>>() {
         a.as_slice()?.to_vec()
     } else if let Ok(a) = o.extract::<PyReadonlyArray1<f32>>() {

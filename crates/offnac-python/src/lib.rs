@@ -20,6 +20,7 @@
 pub mod agent;
 pub mod critics;
 pub mod env;
+pub mod features;
 pub mod paper;
 pub mod policy;
 mod render;
@@ -35,6 +36,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<policy::NativePolicy>()?;
     m.add_class::<critics::NativeCritic>()?;
     m.add_class::<agent::NativeAgent>()?;
+    m.add_class::<features::NativeFeatures>()?;
     m.add_class::<paper::CrankPaperCore>()?;
     m.add_function(wrap_pyfunction!(env::rust_step_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(agent::rust_paper_run_seconds, m)?)?;

@@ -15,6 +15,8 @@
 //!   the summaries of a method's runs, the tuning's grid, schedule, runaway guard and
 //!   ranking.
 
+#[cfg(feature = "serde")]
+pub mod benchmark;
 mod catalogue;
 mod diagnostics;
 #[cfg(feature = "serde")]

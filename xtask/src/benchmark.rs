@@ -1,0 +1,210 @@
+//! `cargo xtask benchmark`: off-NAC against the methods a user would use instead, on
+//! Gymnasium's standard tasks and the crank course, counted in environment steps.
+//!
+//! The runs are Python's (`python/bench/benchmark.py`, in the project's Python environment,
+//! which `scripts/python-env.sh` makes): the learners are the project's agents (the Rust
+//! learners behind `offnac.agents`), CMA-ES and, in their own environment, the peers. This
+//! module sets the environment up, runs the script (resumable and shardable), and computes
+//! every summary from the per-run tables it wrote (`OUT/<task>-runs.csv`, one row per run,
+//! read and scored by `bench_tasks::experiments::benchmark`): the share of runs that reach the
+//! task's threshold (Wilson), the mean and IQM of the steps to it (stratified bootstrap; a run
+//! that does not reach it counts the whole budget), the final return, the wall seconds, and
+//! P(off-NAC better than each method) with the rank-based score interval, paired by seed.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+use bench_tasks::experiments::benchmark::{MethodSummary, read_csv, summarise};
+use bench_tasks::statistics::Interval;
+
+/// The arguments of `cargo xtask benchmark`.
+#[derive(clap::Args, Debug)]
+pub struct BenchmarkArgs {
+    /// Output directory.
+    #[arg(long, default_value = "target/benchmark")]
+    out: PathBuf,
+    /// A smoke run: CartPole-v1 only, off-NAC and REINFORCE, two seeds, 0.5 % of the budget (500 steps)
+    /// (the test suite's check of the command).
+    #[arg(long)]
+    smoke: bool,
+    /// Tune every method first (successive halving on training seeds) and run the choices.
+    #[arg(long)]
+    tune: bool,
+    /// Runs per method and task.
+    #[arg(long, default_value_t = 20)]
+    runs: usize,
+    /// The master seed of the runs' seeds.
+    #[arg(long, default_value_t = 2026)]
+    master_seed: u64,
+    /// Parallel runs.
+    #[arg(long, default_value_t = 2)]
+    jobs: usize,
+    /// Tasks (default: all).
+    #[arg(long, num_args = 1..)]
+    tasks: Vec<String>,
+    /// Methods (default: all; the peers need `scripts/bench-peers-env.sh`).
+    #[arg(long, num_args = 1..)]
+    methods: Vec<String>,
+    /// Run only share I of N (I/N, 0-based), for job arrays; the summaries are left to a
+    /// call without a share.
+    #[arg(long)]
+    shard: Option<String>,
+    /// A fraction of each task's budget (the protocol's is 1).
+    #[arg(long, default_value_t = 1.0)]
+    steps_scale: f64,
+}
+
+fn steps_text(i: &Interval) -> String {
+    let k = |v: f64| format!("{:.1}k", v / 1000.0);
+    format!("{} [{}, {}]", k(i.estimate), k(i.low), k(i.high))
+}
+
+/// A task's summary as a markdown table.
+pub fn markdown(task: &str, summaries: &[MethodSummary]) -> String {
+    let mut md = format!(
+        "## {task}\n\n| method | runs | reached [Wilson 95 %] | steps to the threshold, mean [95 %] | IQM [95 %] | final return | seconds per run | P(off-NAC better), 95 % |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n"
+    );
+    for s in summaries {
+        md += &format!(
+            "| {} | {} | {} [{:.2}, {:.2}] | {} | {} | {:.1} | {:.1} | {} |\n",
+            s.method,
+            s.runs,
+            s.reached,
+            s.reached_share.low,
+            s.reached_share.high,
+            steps_text(&s.mean_steps),
+            steps_text(&s.iqm_steps),
+            s.final_return,
+            s.seconds,
+            s.p_off_nac_better
+                .map(|p| format!("{:.2} [{:.2}, {:.2}]", p.estimate, p.low, p.high))
+                .unwrap_or_else(|| "-".into())
+        );
+    }
+    md
+}
+
+/// Runs the benchmark (or its share) and, without a share, writes its summaries.
+pub fn run(args: &BenchmarkArgs) -> Result<()> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .context("xtask lives in the repository root")?;
+    // The Python stage of the test suite has just made the environment and says so.
+    if std::env::var_os("OFFNAC_PYTHON_ENV_READY").is_none() {
+        let status = Command::new("bash")
+            .arg(root.join("scripts").join("python-env.sh"))
+            .status()
+            .context("scripts/python-env.sh")?;
+        if !status.success() {
+            bail!("scripts/python-env.sh failed: the project's Python environment is not ready");
+        }
+    }
+    let python = root
+        .join("target")
+        .join("python-venv")
+        .join("bin")
+        .join("python");
+    let script = root.join("python").join("bench").join("benchmark.py");
+    let (tasks, methods, runs, scale) = if args.smoke {
+        (
+            vec!["CartPole-v1".to_string()],
+            vec!["off-nac".to_string(), "reinforce".to_string()],
+            2,
+            0.005,
+        )
+    } else {
+        (
+            args.tasks.clone(),
+            args.methods.clone(),
+            args.runs,
+            args.steps_scale,
+        )
+    };
+    let common = |c: &mut Command| {
+        c.arg("--out").arg(&args.out);
+        c.args([
+            "--jobs",
+            &args.jobs.to_string(),
+            "--steps-scale",
+            &scale.to_string(),
+        ]);
+        if !tasks.is_empty() {
+            c.arg("--tasks").args(&tasks);
+        }
+        if !methods.is_empty() {
+            c.arg("--methods").args(&methods);
+        }
+    };
+    if args.tune {
+        let mut c = Command::new(&python);
+        c.arg(&script).arg("tune");
+        common(&mut c);
+        check(c.status(), "benchmark.py tune")?;
+    }
+    let mut c = Command::new(&python);
+    c.arg(&script).arg("run");
+    common(&mut c);
+    c.args([
+        "--runs",
+        &runs.to_string(),
+        "--master-seed",
+        &args.master_seed.to_string(),
+    ]);
+    let choices = args.out.join("tune").join("choices.json");
+    if choices.is_file() {
+        c.arg("--choices").arg(&choices);
+    }
+    if let Some(shard) = &args.shard {
+        c.args(["--shard", shard]);
+    }
+    check(c.status(), "benchmark.py run")?;
+    if args.shard.is_some() {
+        println!("share done; run the benchmark without a share to write its summaries");
+        return Ok(());
+    }
+    write_summaries(&args.out, args.master_seed)
+}
+
+fn check(status: std::io::Result<std::process::ExitStatus>, what: &str) -> Result<()> {
+    let status = status.with_context(|| what.to_string())?;
+    if !status.success() {
+        bail!("{what} failed ({status})");
+    }
+    Ok(())
+}
+
+/// `OUT/summary.md` and `OUT/summary.json` from every `OUT/<task>-runs.csv`.
+pub fn write_summaries(out: &Path, seed: u64) -> Result<()> {
+    let mut tables = Vec::new();
+    for entry in std::fs::read_dir(out).with_context(|| format!("{}", out.display()))? {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if let Some(task) = name.strip_suffix("-runs.csv") {
+            tables.push((task.to_string(), path.clone()));
+        }
+    }
+    tables.sort();
+    if tables.is_empty() {
+        bail!("{}: no per-run table (<task>-runs.csv)", out.display());
+    }
+    let mut md = "# Benchmark\n\nComputed from the per-run tables in this directory (one row per run). Steps to the threshold count learning steps; a run that does not reach it counts its whole budget in the mean and IQM. P(off-NAC better): the per-run order (reaching the threshold first, then fewer steps, then the final return), rank-based score interval, paired by seed.\n\n"
+        .to_string();
+    let mut json = BTreeMap::new();
+    for (task, path) in &tables {
+        let rows = read_csv(&std::fs::read(path)?)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let summaries = summarise(&rows, seed)?;
+        md += &markdown(task, &summaries);
+        md += "\n";
+        json.insert(task.clone(), summaries);
+    }
+    crate::store::write_atomic(&out.join("summary.md"), md.as_bytes())?;
+    crate::store::write_atomic(
+        &out.join("summary.json"),
+        &serde_json::to_vec_pretty(&json)?,
+    )?;
+    println!("{md}");
+    Ok(())
+}
