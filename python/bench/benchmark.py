@@ -92,7 +92,12 @@ TASKS: dict[str, Task] = {
 #: The methods: the project's agents (``offnac.agents``), CMA-ES (the ``cma`` package over the
 #: same policy parameters) and the peers of ``peers.py`` (their own environment).
 OURS = ("off-nac", "on-nac", "on-nac-beta0", "reinforce", "gpomdp", "enac")
-METHODS = OURS + ("cma-es", "mushroom-reinforce", "mushroom-gpomdp", "mushroom-enac", "sb3-ppo")
+#: ``mushroom-gpomdp-padded`` is MushroomRL's GPOMDP with its time-dependent baseline over
+#: every episode (``peers.py``; not the library's code): the library's own averages over the
+#: episodes still running, which is biased and gives a zero gradient where every step pays the
+#: same (``docs/benchmarks.md``).
+METHODS = OURS + ("cma-es", "mushroom-reinforce", "mushroom-gpomdp", "mushroom-gpomdp-padded", "mushroom-enac",
+                  "sb3-ppo")
 
 #: Each method's tuning grid (the same number of candidates, 8, for every tuned method):
 #: the step rule and its alpha for the gradient methods, the initial spread and the population
@@ -108,7 +113,7 @@ GRIDS: dict[str, list[dict[str, Any]]] = {
             {"optimizer": "adaptive", "alpha": a, "episodes_per_fit": k}
             for a in (1e-3, 1e-2, 1e-1, 1.0) for k in (10, 25)
         ]
-        for m in ("reinforce", "gpomdp", "enac")
+        for m in ("reinforce", "gpomdp", "gpomdp-padded", "enac")
     },
     "sb3-ppo": [{}],
 }
