@@ -197,10 +197,13 @@ def agent_class(method: str):
     }[method]
 
 
-def run_ours(task: Task, method: str, seed: int, settings: dict[str, Any], steps: int) -> dict[str, Any]:
-    """One run of a project agent under the protocol."""
+def run_ours(task: Task, method: str, seed: int, settings: dict[str, Any], steps: int,
+             stop: bool = False) -> dict[str, Any]:
+    """One run of a project agent under the protocol; with ``stop``, learning ends at the
+    first evaluation that reaches the threshold (the tuning's runs: the rest of the budget
+    cannot change their rank)."""
     if task.paper_episodes:
-        return run_crank(task, method, seed, settings)
+        return run_crank(task, method, seed, settings, stop)
     constants = {**FIXED.get(method, {}), **settings}
     env, eval_env = make_env(task), make_env(task)
     agent = agent_class(method)(env, features=task.features, normalise=False, seed=seed, **constants)
@@ -210,14 +213,15 @@ def run_ours(task: Task, method: str, seed: int, settings: dict[str, Any], steps
     for point in peers.evaluation_points(steps, task.eval_every):
         agent.learn(point - done)
         done = point
-        record.evaluate(point, eval_env, act)
+        if record.evaluate(point, eval_env, act) and stop:
+            break
     return peers.make_row(
         task.name, method, "offnac", seed, record, record.learning_seconds(), agent.num_timesteps,
         settings=constants,
     )
 
 
-def run_crank(task: Task, method: str, seed: int, constants: dict[str, Any]) -> dict[str, Any]:
+def run_crank(task: Task, method: str, seed: int, constants: dict[str, Any], stop: bool = False) -> dict[str, Any]:
     """One run on the crank course under the paper's protocol: ``paper_episodes`` learning
     episodes from the start of Table 1's run ``seed``; the threshold is the first pass."""
     from offnac import agents
@@ -237,6 +241,8 @@ def run_crank(task: Task, method: str, seed: int, constants: dict[str, Any]) -> 
         if steps_to_pass is None and r["successes"] > 0:
             steps_to_pass = agent.num_timesteps
         curve.append((agent.num_timesteps, float(r["successes"])))
+        if stop and steps_to_pass is not None:
+            break
     seconds = time.perf_counter() - clock
     return {
         "task": task.name, "method": method, "library": "offnac", "seed": int(seed),
@@ -246,7 +252,7 @@ def run_crank(task: Task, method: str, seed: int, constants: dict[str, Any]) -> 
     }
 
 
-def run_cma(task: Task, seed: int, settings: dict[str, Any], steps: int) -> dict[str, Any]:
+def run_cma(task: Task, seed: int, settings: dict[str, Any], steps: int, stop: bool = False) -> dict[str, Any]:
     """CMA-ES (the ``cma`` package) over the parameters of the same linear policy: each
     candidate is scored by one episode of its deterministic policy on the learning
     environment (every step counted); evaluations are of the distribution's mean."""
@@ -293,9 +299,9 @@ def run_cma(task: Task, seed: int, settings: dict[str, Any], steps: int) -> dict
                 done = terminated or truncated
                 if taken == points[next_point]:
                     set_theta(es.mean)
-                    record.evaluate(taken, eval_env, act)
+                    reached = record.evaluate(taken, eval_env, act)
                     set_theta(x)
-                    next_point += 1
+                    next_point = len(points) if (reached and stop) else next_point + 1
             costs.append(-total)
             episode += 1
         if len(costs) == len(candidates):
@@ -306,7 +312,8 @@ def run_cma(task: Task, seed: int, settings: dict[str, Any], steps: int) -> dict
     )
 
 
-def run_peer(task: Task, method: str, seed: int, settings: dict[str, Any], steps: int, out: Path) -> dict[str, Any]:
+def run_peer(task: Task, method: str, seed: int, settings: dict[str, Any], steps: int, out: Path,
+             stop: bool = False) -> dict[str, Any]:
     """A peer's run in its own environment (``scripts/bench-peers-env.sh``)."""
     if not PEER_PYTHON.exists():
         raise RuntimeError(f"{PEER_PYTHON} is missing: run scripts/bench-peers-env.sh for the peers")
@@ -320,6 +327,8 @@ def run_peer(task: Task, method: str, seed: int, settings: dict[str, Any], steps
     for key, flag in (("alpha", "--alpha"), ("episodes_per_fit", "--episodes-per-fit"), ("optimizer", "--optimizer")):
         if key in settings:
             cmd += [flag, str(settings[key])]
+    if stop:
+        cmd.append("--stop-at-threshold")
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     row = json.loads(out.read_text())
     row["method"], row["settings"] = method, settings
@@ -338,6 +347,8 @@ class RunSpec:
     seed: int
     steps: int
     path: str
+    #: Stop at the first evaluation that reaches the threshold (the tuning's runs).
+    stop: bool = False
 
     def settings_dict(self) -> dict[str, Any]:
         return dict(self.settings)
@@ -351,11 +362,12 @@ def run_one(spec: RunSpec) -> str:
     path.parent.mkdir(parents=True, exist_ok=True)
     task, settings = TASKS[spec.task], spec.settings_dict()
     if spec.method in OURS:
-        row = run_ours(task, spec.method, spec.seed, settings, spec.steps)
+        row = run_ours(task, spec.method, spec.seed, settings, spec.steps, spec.stop)
     elif spec.method == "cma-es":
-        row = run_cma(task, spec.seed, settings, spec.steps)
+        row = run_cma(task, spec.seed, settings, spec.steps, spec.stop)
     else:
-        row = run_peer(task, spec.method, spec.seed, settings, spec.steps, path.with_suffix(".peer.json"))
+        row = run_peer(task, spec.method, spec.seed, settings, spec.steps, path.with_suffix(".peer.json"), spec.stop)
+    row["stopped_at_threshold"] = spec.stop
     row["budget"] = spec.steps if not task.paper_episodes else None
     row["revision"] = revision()
     tmp = path.with_suffix(".tmp")
@@ -399,7 +411,7 @@ def specs_for(out: Path, study: str, task: str, method: str, settings: dict[str,
     label = candidate_label(settings)
     return [
         RunSpec(task, method, settings_key(settings), seed, steps,
-                str(out / study / task / method / label / f"seed-{seed}.json"))
+                str(out / study / task / method / label / f"seed-{seed}.json"), stop=study == "tune")
         for seed in seeds
     ]
 

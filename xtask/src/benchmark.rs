@@ -16,7 +16,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
-use bench_tasks::experiments::benchmark::{MethodSummary, read_csv, summarise};
+use bench_tasks::experiments::benchmark::{
+    BENCHMARK_SEALED_MASTER_SEED, MethodSummary, read_csv, summarise,
+};
 use bench_tasks::statistics::Interval;
 
 /// The arguments of `cargo xtask benchmark`.
@@ -47,6 +49,15 @@ pub struct BenchmarkArgs {
     /// Methods (default: all; the peers need `scripts/bench-peers-env.sh`).
     #[arg(long, num_args = 1..)]
     methods: Vec<String>,
+    /// The tuning's choices (default: OUT/tune/choices.json where it exists; otherwise each
+    /// method's first candidate).
+    #[arg(long)]
+    choices: Option<PathBuf>,
+    /// Run on the sealed master seed of docs/benchmark-protocol.md
+    /// (`BENCHMARK_SEALED_MASTER_SEED`, 2029), which gives the verdicts once; only from a clean
+    /// committed revision, and never with --tune.
+    #[arg(long)]
+    sealed: bool,
     /// Run only share I of N (I/N, 0-based), for job arrays; the summaries are left to a
     /// call without a share.
     #[arg(long)]
@@ -88,6 +99,16 @@ pub fn markdown(task: &str, summaries: &[MethodSummary]) -> String {
 
 /// Runs the benchmark (or its share) and, without a share, writes its summaries.
 pub fn run(args: &BenchmarkArgs) -> Result<()> {
+    crate::check_sealed_seed(
+        BENCHMARK_SEALED_MASTER_SEED,
+        "docs/benchmark-protocol.md",
+        args.master_seed,
+        args.sealed,
+        &crate::summary::git_revision(),
+    )?;
+    if args.sealed && args.tune {
+        bail!("--tune chooses on training seeds: tune first, then run --sealed on its choices");
+    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .context("xtask lives in the repository root")?;
@@ -152,9 +173,13 @@ pub fn run(args: &BenchmarkArgs) -> Result<()> {
         "--master-seed",
         &args.master_seed.to_string(),
     ]);
-    let choices = args.out.join("tune").join("choices.json");
-    if choices.is_file() {
-        c.arg("--choices").arg(&choices);
+    let choices = match &args.choices {
+        Some(path) if !path.is_file() => bail!("--choices {}: no such file", path.display()),
+        Some(path) => Some(path.clone()),
+        None => Some(args.out.join("tune").join("choices.json")).filter(|p| p.is_file()),
+    };
+    if let Some(choices) = &choices {
+        c.arg("--choices").arg(choices);
     }
     if let Some(shard) = &args.shard {
         c.args(["--shard", shard]);

@@ -384,13 +384,31 @@ pub(crate) fn context(
 /// `--sealed` only with that seed, and only by a clean committed revision (`revision` without
 /// `-dirty`), so that no sealed run is computed by accident or by code that is not on record.
 fn check_sealed(master_seed: u64, sealed: bool, revision: &str) -> Result<()> {
-    match (master_seed == SEALED_MASTER_SEED, sealed) {
+    check_sealed_seed(
+        SEALED_MASTER_SEED,
+        "docs/protocol.md",
+        master_seed,
+        sealed,
+        revision,
+    )
+}
+
+/// The guard of a sealed seed set `sealed_seed` (of the protocol `protocol`), as
+/// [`check_sealed`] describes.
+pub(crate) fn check_sealed_seed(
+    sealed_seed: u64,
+    protocol: &str,
+    master_seed: u64,
+    sealed: bool,
+    revision: &str,
+) -> Result<()> {
+    match (master_seed == sealed_seed, sealed) {
         (true, false) => bail!(
-            "master seed {SEALED_MASTER_SEED} is the sealed seed set of docs/protocol.md, used once for the verdicts: give --sealed to run on it"
+            "master seed {sealed_seed} is the sealed seed set of {protocol}, used once for the verdicts: give --sealed to run on it"
         ),
-        (false, true) => bail!(
-            "--sealed runs on the sealed master seed {SEALED_MASTER_SEED} only, not {master_seed}"
-        ),
+        (false, true) => {
+            bail!("--sealed runs on the sealed master seed {sealed_seed} only, not {master_seed}")
+        }
         (true, true) if revision.ends_with("-dirty") || revision == "unknown" => bail!(
             "the sealed runs must be computed by a clean committed revision; the working tree is {revision}: commit first"
         ),

@@ -50,6 +50,11 @@ pub const COLUMNS: [&str; 12] = [
     "revision",
 ];
 
+/// The benchmark's sealed master seed (`docs/benchmark-protocol.md`): its runs give the
+/// verdicts, once, from a clean committed revision; 0 seeds the tuning, 2026 the validation
+/// runs.
+pub const BENCHMARK_SEALED_MASTER_SEED: u64 = 2029;
+
 /// The method every other is compared with.
 pub const REFERENCE: &str = "off-nac";
 
