@@ -200,7 +200,85 @@ fn check(status: std::io::Result<std::process::ExitStatus>, what: &str) -> Resul
     Ok(())
 }
 
-/// `OUT/summary.md` and `OUT/summary.json` from every `OUT/<task>-runs.csv`.
+/// One evaluation of one run (a row of `OUT/<task>-curves.csv`).
+#[derive(Debug, Clone, serde::Deserialize)]
+struct CurvePoint {
+    task: String,
+    method: String,
+    seed: u64,
+    env_steps: u64,
+    value: f64,
+}
+
+/// `OUT/<task>-curves.{svg,png}`: the mean evaluation return of each method against learning
+/// steps, with its 95 % bootstrap band over the runs, where every run of a method has the same
+/// evaluation points (the standard tasks; the crank course's points are its episodes' ends,
+/// which differ from run to run, and its figures are `reproduce`'s).
+fn write_curves(path: &Path, task: &str, out: &Path, seed: u64) -> Result<bool> {
+    let mut reader = csv::Reader::from_path(path).with_context(|| format!("{}", path.display()))?;
+    let mut by_method: BTreeMap<String, BTreeMap<u64, Vec<(u64, f64)>>> = BTreeMap::new();
+    for point in reader.deserialize::<CurvePoint>() {
+        let p = point.with_context(|| format!("{}", path.display()))?;
+        if p.task != task || !p.value.is_finite() {
+            bail!(
+                "{}: a row of another task or a non-finite value",
+                path.display()
+            );
+        }
+        by_method
+            .entry(p.method)
+            .or_default()
+            .entry(p.env_steps)
+            .or_default()
+            .push((p.seed, p.value));
+    }
+    let bootstrap = bench_tasks::statistics::Bootstrap::new(2000, 0.95)?;
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+    let mut series = Vec::new();
+    let mut bands = Vec::new();
+    for (k, (method, points)) in by_method.iter().enumerate() {
+        let runs = points.values().map(Vec::len).max().unwrap_or(0);
+        if points.values().any(|v| v.len() != runs) {
+            // Runs stopped or evaluated at different points: no common curve.
+            return Ok(false);
+        }
+        let color = crate::plots::PALETTE[k % crate::plots::PALETTE.len()];
+        let mut line = Vec::new();
+        let mut band = Vec::new();
+        for (&steps, values) in points {
+            let v: Vec<f64> = values.iter().map(|(_, v)| *v).collect();
+            let i = bootstrap.interval(&[&v], bench_tasks::statistics::mean, &mut rng)?;
+            line.push((steps as f64, i.estimate));
+            band.push((steps as f64, i.low, i.high));
+        }
+        series.push(crate::plots::Series {
+            label: format!("{method} ({runs} runs)"),
+            points: line,
+            color,
+            markers: Vec::new(),
+            thin: false,
+        });
+        bands.push(crate::plots::Band {
+            points: band,
+            color,
+        });
+    }
+    crate::plots::draw_panels(
+        &out.join(format!("{task}-curves")),
+        &format!("{task}: mean evaluation return, 95 % bootstrap bands"),
+        "learning steps",
+        &[crate::plots::Panel {
+            title: task.to_string(),
+            y_label: "mean return of 10 evaluation episodes".into(),
+            series,
+            bands,
+        }],
+    )?;
+    Ok(true)
+}
+
+/// `OUT/summary.md` and `OUT/summary.json` from every `OUT/<task>-runs.csv`, and the learning
+/// curves from every `OUT/<task>-curves.csv`.
 pub fn write_summaries(out: &Path, seed: u64) -> Result<()> {
     let mut tables = Vec::new();
     for entry in std::fs::read_dir(out).with_context(|| format!("{}", out.display()))? {
@@ -222,6 +300,10 @@ pub fn write_summaries(out: &Path, seed: u64) -> Result<()> {
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         let summaries = summarise(&rows, seed)?;
         md += &markdown(task, &summaries);
+        let curves = out.join(format!("{task}-curves.csv"));
+        if curves.is_file() && write_curves(&curves, task, out, seed)? {
+            md += &format!("\n![{task}]({task}-curves.png)\n");
+        }
         md += "\n";
         json.insert(task.clone(), summaries);
     }
