@@ -75,14 +75,14 @@ class Task:
 #: Pendulum a swing-up).
 TASKS: dict[str, Task] = {
     "CartPole-v1": Task(
-        "CartPole-v1", 475.0, 100_000, 5_000, {"name": "linear"},
+        "CartPole-v1", 475.0, 100_000, 1_000, {"name": "linear"},
         (-2.4, -3.0, -0.21, -3.5), (2.4, 3.0, 0.21, 3.5),
     ),
-    "Acrobot-v1": Task("Acrobot-v1", -100.0, 100_000, 5_000, {"name": "linear"}),
-    "MountainCar-v0": Task("MountainCar-v0", -110.0, 200_000, 10_000, {"name": "fourier", "order": 3}),
-    "Pendulum-v1": Task("Pendulum-v1", -200.0, 200_000, 10_000, {"name": "fourier", "order": 3}),
+    "Acrobot-v1": Task("Acrobot-v1", -100.0, 100_000, 2_000, {"name": "linear"}),
+    "MountainCar-v0": Task("MountainCar-v0", -110.0, 200_000, 5_000, {"name": "fourier", "order": 3}),
+    "Pendulum-v1": Task("Pendulum-v1", -200.0, 200_000, 5_000, {"name": "fourier", "order": 3}),
     "MountainCarContinuous-v0": Task(
-        "MountainCarContinuous-v0", 90.0, 200_000, 10_000, {"name": "fourier", "order": 3}
+        "MountainCarContinuous-v0", 90.0, 200_000, 5_000, {"name": "fourier", "order": 3}
     ),
     # Table 1's task and policy: the four-parameter flat CPG policy on the crank course, with
     # the paper's continuation of episodes; budget 100 learning episodes.
@@ -358,6 +358,10 @@ def run_one(spec: RunSpec) -> str:
     """Runs ``spec`` unless its file exists; returns its path."""
     path = Path(spec.path)
     if path.exists():
+        done = json.loads(path.read_text())
+        if done.get("eval_every") != TASKS[spec.task].eval_every:
+            raise RuntimeError(f"{path}: evaluated every {done.get('eval_every')} steps, not "
+                               f"{TASKS[spec.task].eval_every} as the task now says; remove it to rerun")
         return spec.path
     path.parent.mkdir(parents=True, exist_ok=True)
     task, settings = TASKS[spec.task], spec.settings_dict()
@@ -369,6 +373,7 @@ def run_one(spec: RunSpec) -> str:
         row = run_peer(task, spec.method, spec.seed, settings, spec.steps, path.with_suffix(".peer.json"), spec.stop)
     row["stopped_at_threshold"] = spec.stop
     row["budget"] = spec.steps if not task.paper_episodes else None
+    row["eval_every"] = task.eval_every
     row["revision"] = revision()
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(row, indent=1))
