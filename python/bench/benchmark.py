@@ -370,7 +370,8 @@ def run_one(spec: RunSpec) -> str:
     elif spec.method == "cma-es":
         row = run_cma(task, spec.seed, settings, spec.steps, spec.stop)
     else:
-        row = run_peer(task, spec.method, spec.seed, settings, spec.steps, path.with_suffix(".peer.json"), spec.stop)
+        # The peer's own output, named so that no table takes it for a run file.
+        row = run_peer(task, spec.method, spec.seed, settings, spec.steps, path.with_suffix(".peer"), spec.stop)
     row["stopped_at_threshold"] = spec.stop
     row["budget"] = spec.steps if not task.paper_episodes else None
     row["eval_every"] = task.eval_every

@@ -394,8 +394,9 @@ def run_mushroom(task: str, method: str, seed: int = 0, steps: int = 50_000, eva
             (``GaussianPolicy``).
         stop_at_threshold: stop learning at the first evaluation that reaches the threshold.
 
-    Seeds: ``numpy.random.seed(seed)`` (MushroomRL's policies draw from numpy's global
-    generator), ``torch.manual_seed(seed)``, the learning environment's first reset with
+    Seeds: ``numpy.random.seed(seed mod 2^32)`` (MushroomRL's policies draw from numpy's global
+    generator, whose legacy seeding takes 32 bits), ``torch.manual_seed(seed)``, the learning
+    environment's first reset with
     ``seed`` (the later ones continue its generator).
     """
     import torch
@@ -418,7 +419,7 @@ def run_mushroom(task: str, method: str, seed: int = 0, steps: int = 50_000, eva
         spec = "placeholder" if features is None else features
         features = features_from_spec(task, features)
 
-    np.random.seed(seed)
+    np.random.seed(seed % 2**32)
     torch.manual_seed(seed)
     mdp = GymnasiumMDP(gym.make(task), features, gamma, seed)
     eval_env = gym.make(task)
@@ -502,7 +503,8 @@ def run_ppo(task: str, seed: int = 0, steps: int = 50_000, eval_every: int = 5_0
     torch.set_num_threads(1)
     threshold = TASKS[task]
     eval_env = gym.make(task)
-    model = PPO("MlpPolicy", gym.make(task), seed=seed, device="cpu", **(ppo_kwargs or {}))
+    # SB3 seeds numpy's legacy generator too, which takes 32 bits.
+    model = PPO("MlpPolicy", gym.make(task), seed=seed % 2**32, device="cpu", **(ppo_kwargs or {}))
     record = Record(task)
     points = set(evaluation_points(steps, eval_every))
     rolling: list[tuple[int, float | None]] = []
