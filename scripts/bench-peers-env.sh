@@ -29,7 +29,7 @@ if [ "${1:-}" = "--with-offnac" ]; then
     WITH_OFFNAC="${2:-$(ls -t target/wheels/offnac-*.whl 2>/dev/null | head -n 1)}"
     if [ -z "$WITH_OFFNAC" ] || [ ! -f "$WITH_OFFNAC" ]; then
         echo "bench-peers-env: --with-offnac: no wheel of the project's package (${2:-target/wheels/offnac-*.whl});" \
-             "build one first (maturin build --release -m python/pyproject.toml)" >&2
+             "build one first (cd python && maturin build --release)" >&2
         exit 1
     fi
 elif [ $# -gt 0 ]; then
