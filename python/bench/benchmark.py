@@ -354,14 +354,26 @@ class RunSpec:
         return dict(self.settings)
 
 
+def is_done(spec: RunSpec) -> bool:
+    """Whether the run's file exists; a file of the same run under another evaluation period,
+    budget or stopping rule is refused (remove it to rerun), never reused."""
+    path = Path(spec.path)
+    if not path.exists():
+        return False
+    done = json.loads(path.read_text())
+    task = TASKS[spec.task]
+    expected = {"eval_every": task.eval_every, "budget": spec.steps if not task.paper_episodes else None,
+                "stopped_at_threshold": spec.stop}
+    found = {k: done.get(k) for k in expected}
+    if found != expected:
+        raise RuntimeError(f"{path}: a run of {found}, not {expected} as the plan says; remove it to rerun")
+    return True
+
+
 def run_one(spec: RunSpec) -> str:
     """Runs ``spec`` unless its file exists; returns its path."""
     path = Path(spec.path)
-    if path.exists():
-        done = json.loads(path.read_text())
-        if done.get("eval_every") != TASKS[spec.task].eval_every:
-            raise RuntimeError(f"{path}: evaluated every {done.get('eval_every')} steps, not "
-                               f"{TASKS[spec.task].eval_every} as the task now says; remove it to rerun")
+    if is_done(spec):
         return spec.path
     path.parent.mkdir(parents=True, exist_ok=True)
     task, settings = TASKS[spec.task], spec.settings_dict()
@@ -397,7 +409,7 @@ def execute(specs: list[RunSpec], jobs: int, shard: tuple[int, int]) -> None:
     """Runs a share of ``specs`` with ``jobs`` processes, printing progress."""
     index, count = shard
     mine = [s for k, s in enumerate(specs) if k % count == index]
-    todo = [s for s in mine if not Path(s.path).exists()]
+    todo = [s for s in mine if not is_done(s)]
     print(f"{len(mine)} runs in this share, {len(mine) - len(todo)} already done", flush=True)
     clock = time.perf_counter()
     if not todo:

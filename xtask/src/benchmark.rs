@@ -17,8 +17,9 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 use bench_tasks::experiments::benchmark::{
-    BENCHMARK_SEALED_MASTER_SEED, MethodSummary, read_csv, summarise,
+    BENCHMARK_SEALED_MASTER_SEED, MethodSummary, TaskVerdict, family_verdicts, read_csv, summarise,
 };
+use bench_tasks::experiments::verdict::VerdictRule;
 use bench_tasks::statistics::Interval;
 
 /// The arguments of `cargo xtask benchmark`.
@@ -94,6 +95,49 @@ pub fn markdown(task: &str, summaries: &[MethodSummary]) -> String {
                 .unwrap_or_else(|| "-".into())
         );
     }
+    md
+}
+
+/// The family's table: off-NAC against each standard task's best baseline, Holm-corrected.
+pub fn family_markdown(verdicts: &[TaskVerdict]) -> String {
+    let mut md = format!(
+        "## P(off-NAC better than the best baseline)\n\nThe best baseline of a task: the method other than off-NAC with the lowest estimate of P. The family of {} standard tasks, Holm's correction at 0.05, equivalence margin [0.40, 0.60] (docs/benchmark-protocol.md).\n\n| task | best baseline | P, 95 % | simultaneous | Holm p | verdict | ahead of every on-policy gradient baseline |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+        verdicts.len()
+    );
+    let ahead = verdicts
+        .iter()
+        .filter(|v| v.ahead_of_every_on_policy_baseline)
+        .count();
+    for v in verdicts {
+        let j = &v.judgement;
+        let verdict = match j.runs_needed {
+            Some(n) => format!("{} (about {n} runs would decide)", j.verdict.name()),
+            None => j.verdict.name().to_string(),
+        };
+        md += &format!(
+            "| {} | {} | {:.2} [{:.2}, {:.2}] | [{:.2}, {:.2}] | {:.4} | {} | {} |\n",
+            v.task,
+            v.best_baseline,
+            j.interval.estimate,
+            j.interval.low,
+            j.interval.high,
+            j.simultaneous.low,
+            j.simultaneous.high,
+            j.p_difference_holm,
+            verdict,
+            if v.ahead_of_every_on_policy_baseline {
+                "yes".to_string()
+            } else {
+                format!("no: {}", v.not_ahead_of.join(", "))
+            }
+        );
+    }
+    md += &format!(
+        "\nThe goal (off-NAC ahead of every on-policy gradient baseline on at least three of the five standard tasks): {} ({} of {} tasks).\n",
+        if ahead >= 3 { "met" } else { "not met" },
+        ahead,
+        verdicts.len()
+    );
     md
 }
 
@@ -295,10 +339,19 @@ pub fn write_summaries(out: &Path, seed: u64) -> Result<()> {
     let mut md = "# Benchmark\n\nComputed from the per-run tables in this directory (one row per run). Steps to the threshold count learning steps; a run that does not reach it counts its whole budget in the mean and IQM. P(off-NAC better): the per-run order (reaching the threshold first, then fewer steps, then the final return), rank-based score interval, paired by seed.\n\n"
         .to_string();
     let mut json = BTreeMap::new();
-    for (task, path) in &tables {
-        let rows = read_csv(&std::fs::read(path)?)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        let summaries = summarise(&rows, seed)?;
+    let all: Vec<(
+        String,
+        Vec<bench_tasks::experiments::benchmark::BenchmarkRow>,
+    )> = tables
+        .iter()
+        .map(|(task, path)| {
+            read_csv(&std::fs::read(path)?)
+                .map(|rows| (task.clone(), rows))
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        })
+        .collect::<Result<_>>()?;
+    for (task, rows) in &all {
+        let summaries = summarise(rows, seed)?;
         md += &markdown(task, &summaries);
         let curves = out.join(format!("{task}-curves.csv"));
         if curves.is_file() && write_curves(&curves, task, out, seed)? {
@@ -307,6 +360,15 @@ pub fn write_summaries(out: &Path, seed: u64) -> Result<()> {
         md += "\n";
         json.insert(task.clone(), summaries);
     }
+
+    let verdicts = family_verdicts(&all, &VerdictRule::default())?;
+    if !verdicts.is_empty() {
+        md += &family_markdown(&verdicts);
+    }
+    crate::store::write_atomic(
+        &out.join("verdicts.json"),
+        &serde_json::to_vec_pretty(&verdicts)?,
+    )?;
     crate::store::write_atomic(&out.join("summary.md"), md.as_bytes())?;
     crate::store::write_atomic(
         &out.join("summary.json"),

@@ -29,6 +29,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::table::TableError;
+use super::verdict::{Comparison, Judgement, VerdictRule, judge};
 use crate::statistics::{
     Bootstrap, Interval, Pairing, StatisticsError, interquartile_mean, mean,
     probability_of_improvement_interval, wilson,
@@ -223,6 +224,127 @@ pub fn summarise(rows: &[BenchmarkRow], seed: u64) -> Result<Vec<MethodSummary>,
     Ok(out)
 }
 
+/// The on-policy gradient baselines of the protocol's goal: off-NAC is to be ahead of every
+/// one of them present on a task.
+pub const ON_POLICY_BASELINES: [&str; 10] = [
+    "on-nac",
+    "on-nac-beta0",
+    "reinforce",
+    "gpomdp",
+    "enac",
+    "mushroom-reinforce",
+    "mushroom-gpomdp",
+    "mushroom-gpomdp-padded",
+    "mushroom-enac",
+    "sb3-ppo",
+];
+
+/// The task that is reported beside the family, not in it.
+pub const CRANK_TASK: &str = "CrankCourse";
+
+/// The verdict on one standard task: off-NAC against its best baseline, the method other than
+/// off-NAC with the lowest estimate of P(off-NAC better) (`docs/benchmark-protocol.md`).
+#[derive(Debug, Clone, Serialize)]
+pub struct TaskVerdict {
+    /// The task.
+    pub task: String,
+    /// The best baseline.
+    pub best_baseline: String,
+    /// The family's judgement of P(off-NAC better than the best baseline).
+    pub judgement: Judgement,
+    /// Whether off-NAC is ahead of every on-policy gradient baseline present (each
+    /// uncorrected 95 % interval above 1/2), and the ones it is not ahead of.
+    pub ahead_of_every_on_policy_baseline: bool,
+    /// The on-policy gradient baselines off-NAC is not ahead of.
+    pub not_ahead_of: Vec<String>,
+}
+
+/// The family of the standard tasks' verdicts, Holm-corrected over the tasks, from each
+/// task's rows; the crank course is left out, as is a task without off-NAC runs or without a
+/// baseline.
+pub fn family_verdicts(
+    tasks: &[(String, Vec<BenchmarkRow>)],
+    rule: &VerdictRule,
+) -> Result<Vec<TaskVerdict>, StatisticsError> {
+    struct Entry {
+        task: String,
+        baseline: String,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        pairing: Pairing,
+        not_ahead_of: Vec<String>,
+    }
+    let mut entries = Vec::new();
+    for (task, rows) in tasks {
+        if task == CRANK_TASK {
+            continue;
+        }
+        let summaries = summarise(rows, 0)?;
+        let scores = |method: &str| -> Vec<(u64, f64)> {
+            let mut v: Vec<(u64, f64)> = rows
+                .iter()
+                .filter(|r| r.method == method)
+                .map(|r| (r.seed, r.score()))
+                .collect();
+            v.sort_by_key(|(seed, _)| *seed);
+            v
+        };
+        let Some(best) = summaries
+            .iter()
+            .filter_map(|s| s.p_off_nac_better.map(|p| (p.estimate, s)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, s)| s.method.clone())
+        else {
+            continue;
+        };
+        let x = scores(REFERENCE);
+        let y = scores(&best);
+        let paired = x.len() == y.len() && x.iter().zip(&y).all(|(a, b)| a.0 == b.0);
+        let not_ahead_of = summaries
+            .iter()
+            .filter(|s| ON_POLICY_BASELINES.contains(&s.method.as_str()))
+            .filter(|s| s.p_off_nac_better.is_some_and(|p| p.low <= 0.5))
+            .map(|s| s.method.clone())
+            .collect();
+        entries.push(Entry {
+            task: task.clone(),
+            baseline: best,
+            x: x.into_iter().map(|(_, v)| v).collect(),
+            y: y.into_iter().map(|(_, v)| v).collect(),
+            pairing: if paired {
+                Pairing::Paired
+            } else {
+                Pairing::Independent
+            },
+            not_ahead_of,
+        });
+    }
+    let family: Vec<Option<Comparison<'_>>> = entries
+        .iter()
+        .map(|e| {
+            Some(Comparison {
+                x: &e.x,
+                y: &e.y,
+                pairing: e.pairing,
+            })
+        })
+        .collect();
+    let judged = judge(&family, rule)?;
+    Ok(entries
+        .iter()
+        .zip(judged)
+        .filter_map(|(e, j)| {
+            j.map(|judgement| TaskVerdict {
+                task: e.task.clone(),
+                best_baseline: e.baseline.clone(),
+                judgement,
+                ahead_of_every_on_policy_baseline: e.not_ahead_of.is_empty(),
+                not_ahead_of: e.not_ahead_of.clone(),
+            })
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -284,6 +406,42 @@ mod tests {
         rows.reverse();
         let again = summarise(&rows, 1).unwrap();
         assert_eq!(again[1].p_off_nac_better, other.p_off_nac_better);
+    }
+
+    #[test]
+    fn the_family_judges_off_nac_against_the_hardest_baseline_of_each_standard_task() {
+        let mut tasks = Vec::new();
+        for (name, gap) in [("A", 5000), ("B", 0), ("CrankCourse", 5000)] {
+            let mut rows = Vec::new();
+            for s in 0..20u64 {
+                let task = |mut r: BenchmarkRow| {
+                    r.task = name.into();
+                    r
+                };
+                rows.push(task(row("off-nac", s, Some(1000 + s), 0.0)));
+                // reinforce is far behind on both tasks; on-nac is `gap` steps behind.
+                rows.push(task(row("reinforce", s, None, 0.0)));
+                rows.push(task(row("on-nac", s, Some(1000 + gap + s), 0.0)));
+            }
+            tasks.push((name.to_string(), rows));
+        }
+        let verdicts = family_verdicts(&tasks, &VerdictRule::default()).unwrap();
+        assert_eq!(verdicts.len(), 2, "the crank course is not in the family");
+        let (a, b) = (&verdicts[0], &verdicts[1]);
+        assert_eq!((a.task.as_str(), a.best_baseline.as_str()), ("A", "on-nac"));
+        assert_eq!(
+            a.judgement.verdict,
+            crate::experiments::verdict::Verdict::Better
+        );
+        assert!(a.ahead_of_every_on_policy_baseline);
+        assert_eq!(a.judgement.family, 2);
+        // On B on-nac's runs equal off-NAC's: the best baseline, and off-NAC is not ahead.
+        assert_eq!(b.best_baseline, "on-nac");
+        assert_ne!(
+            b.judgement.verdict,
+            crate::experiments::verdict::Verdict::Better
+        );
+        assert_eq!(b.not_ahead_of, vec!["on-nac".to_string()]);
     }
 
     #[test]
