@@ -91,3 +91,42 @@ def test_the_feature_map_is_the_agents_own() -> None:
     # action at theta = 0 ties, and a theta on the features moves it as the map says.
     env = gym.make("CartPole-v1")
     assert OffNAC(env, normalise=True).predict(np.zeros(4), deterministic=True)[0] in (0, 1)
+
+
+def _bench_module():
+    import importlib
+    import sys
+
+    sys.path.insert(0, str(ROOT / "python" / "bench"))
+    return importlib.import_module("benchmark")
+
+
+def test_the_documented_tasks_and_grids_are_the_codes() -> None:
+    # docs/benchmarks.md's task table and grid lines (the protocol refers to them) must say
+    # what benchmark.py runs: thresholds, budgets, evaluation periods and every grid value.
+    bench = _bench_module()
+    text = (ROOT / "docs" / "benchmarks.md").read_text()
+    names = {"the crank course": "CrankCourse"}
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 5 and (cells[0] in bench.TASKS or cells[0] in names):
+            rows[names.get(cells[0], cells[0])] = cells
+    assert set(rows) == set(bench.TASKS)
+    for name, (_, threshold, budget, period, _) in rows.items():
+        task = bench.TASKS[name]
+        if task.paper_episodes:
+            assert budget == f"{task.paper_episodes} learning episodes"
+            continue
+        assert float(threshold) == task.threshold, name
+        assert int(budget.replace(",", "")) == task.steps, name
+        assert int(period.replace(",", "")) == task.eval_every, name
+    alphas = sorted({c["alpha"] for c in bench.GRIDS["off-nac"]})
+    assert "alpha {" + ", ".join(f"{a:g}" for a in alphas) + "}" in text
+    for method in bench.OURS:
+        assert bench.GRIDS[method] == bench.GRIDS["off-nac"], method
+    sigmas = sorted({c["sigma0"] for c in bench.GRIDS["cma-es"]})
+    assert "sigma0 {" + ", ".join(f"{s:g}" for s in sigmas) + "}" in text
+    eps = sorted({c["alpha"] for c in bench.GRIDS["mushroom-enac"]})
+    assert "eps {" + ", ".join(f"{e:g}" for e in eps) + "}" in text
+    assert all(len(bench.GRIDS[m]) == 8 for m in bench.METHODS if m != "sb3-ppo")
