@@ -534,23 +534,7 @@ impl NativeAgent {
     #[pyo3(signature = (method, seed, profile = "tuned"))]
     fn paper(method: &str, seed: u64, profile: &str) -> PyResult<Self> {
         let (_, start, inner) = paper_start(method, seed, profile)?;
-        Ok(Self {
-            state: Mutex::new(State {
-                inner,
-                rng: start.learner_rng,
-                normaliser: None,
-                action_bounds: None,
-                reset_seed: Some(start.task_seed),
-                resume: None,
-                paper: true,
-                steps: 0,
-                env_return: 0.0,
-                env_length: 0,
-            }),
-            observation_dim: 3,
-            discrete: Some(2),
-            task_seed: Some(start.task_seed),
-        })
+        Ok(Self::on_paper(inner, start))
     }
 
     /// An episodic policy-gradient baseline (`method` "reinforce", "gpomdp" or "enac") on
@@ -582,23 +566,7 @@ impl NativeAgent {
             pg_config(constants, shared, e)?,
         )
         .map_err(value_error)?;
-        Ok(Self {
-            state: Mutex::new(State {
-                inner: Inner::PgPaper(learner),
-                rng: start.learner_rng,
-                normaliser: None,
-                action_bounds: None,
-                reset_seed: Some(start.task_seed),
-                resume: None,
-                paper: true,
-                steps: 0,
-                env_return: 0.0,
-                env_length: 0,
-            }),
-            observation_dim: 3,
-            discrete: Some(2),
-            task_seed: Some(start.task_seed),
-        })
+        Ok(Self::on_paper(Inner::PgPaper(learner), start))
     }
 
     /// The number of discrete actions, or None for continuous actions.
@@ -756,6 +724,28 @@ impl NativeAgent {
 }
 
 impl NativeAgent {
+    /// An agent of `inner` on the crank course under the paper's protocol, from `start`: its
+    /// learner's random numbers and the task seed of the first reset.
+    fn on_paper(inner: Inner, start: RunStart) -> Self {
+        Self {
+            state: Mutex::new(State {
+                inner,
+                rng: start.learner_rng,
+                normaliser: None,
+                action_bounds: None,
+                reset_seed: Some(start.task_seed),
+                resume: None,
+                paper: true,
+                steps: 0,
+                env_return: 0.0,
+                env_length: 0,
+            }),
+            observation_dim: 3,
+            discrete: Some(2),
+            task_seed: Some(start.task_seed),
+        }
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, State> {
         // A panic cannot leave the state half-written in a way later calls would misread:
         // every field is written whole. Recover the guard.

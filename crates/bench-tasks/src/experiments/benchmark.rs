@@ -28,7 +28,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::table::TableError;
+use super::table::{TableError, reader_with_header};
 use super::verdict::{Comparison, Judgement, VerdictRule, judge};
 use crate::statistics::{
     Bootstrap, Interval, Pairing, StatisticsError, interquartile_mean, mean,
@@ -114,14 +114,7 @@ impl BenchmarkRow {
 /// `reached` without its steps (or steps without `reached`), steps to the threshold beyond
 /// the steps taken, or a non-finite return or time.
 pub fn read_csv(bytes: &[u8]) -> Result<Vec<BenchmarkRow>, TableError> {
-    let mut r = csv::ReaderBuilder::new().from_reader(bytes);
-    let header: Vec<String> = r.headers()?.iter().map(str::to_string).collect();
-    if header != COLUMNS {
-        return Err(TableError::Header {
-            found: header,
-            expected: COLUMNS.iter().map(|c| c.to_string()).collect(),
-        });
-    }
+    let mut r = reader_with_header(bytes, &COLUMNS)?;
     let mut rows = Vec::new();
     for (i, row) in r.deserialize().enumerate() {
         let row: BenchmarkRow = row?;

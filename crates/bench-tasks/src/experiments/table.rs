@@ -229,6 +229,23 @@ pub enum TableError {
     },
 }
 
+/// A CSV reader over `bytes` whose header has been checked to be `columns`
+/// ([`TableError::Header`] otherwise).
+pub(crate) fn reader_with_header<'a>(
+    bytes: &'a [u8],
+    columns: &[&str],
+) -> Result<csv::Reader<&'a [u8]>, TableError> {
+    let mut r = csv::ReaderBuilder::new().from_reader(bytes);
+    let header: Vec<String> = r.headers()?.iter().map(str::to_string).collect();
+    if header != columns {
+        return Err(TableError::Header {
+            found: header,
+            expected: columns.iter().map(|c| c.to_string()).collect(),
+        });
+    }
+    Ok(r)
+}
+
 /// The rows as CSV, with the header [`COLUMNS`]; floats written in their shortest form that
 /// reads back to the same value.
 pub fn write_csv(rows: &[RunRow]) -> Result<Vec<u8>, TableError> {
@@ -249,14 +266,7 @@ pub fn write_csv(rows: &[RunRow]) -> Result<Vec<u8>, TableError> {
 /// step count of the first pass beyond the learning steps and a first pass without its
 /// steps (or the reverse).
 pub fn read_csv(bytes: &[u8]) -> Result<Vec<RunRow>, TableError> {
-    let mut r = csv::ReaderBuilder::new().from_reader(bytes);
-    let header: Vec<String> = r.headers()?.iter().map(str::to_string).collect();
-    if header != COLUMNS {
-        return Err(TableError::Header {
-            found: header,
-            expected: COLUMNS.iter().map(|c| c.to_string()).collect(),
-        });
-    }
+    let mut r = reader_with_header(bytes, &COLUMNS)?;
     let mut rows = Vec::new();
     for (i, row) in r.deserialize().enumerate() {
         let row: RunRow = row?;
