@@ -998,3 +998,92 @@ fn one_driver_runs_every_learner() {
     assert!(episodic.theta()[0] < 1.0);
     assert_eq!(episodic.constants().max_steps, 1);
 }
+
+/// A task whose length depends on the first action: from the start, action 0 ends the
+/// episode and action 1 leads to a second step, which ends it whatever the action; every
+/// step pays 1, the observation is always [1].
+struct LongerIfRight {
+    steps: usize,
+}
+
+impl Environment for LongerIfRight {
+    type Observation = Vec<f64>;
+    type Action = usize;
+    type Error = NeverFails;
+
+    fn start<R: Rng + ?Sized>(&mut self, _: &mut R) -> Result<Vec<f64>, NeverFails> {
+        self.steps = 0;
+        Ok(vec![1.0])
+    }
+
+    fn resume(&mut self) -> Option<Vec<f64>> {
+        None
+    }
+
+    fn step<R: Rng + ?Sized>(
+        &mut self,
+        a: &usize,
+        _: &mut R,
+    ) -> Result<Step<Vec<f64>>, NeverFails> {
+        self.steps += 1;
+        Ok(Step {
+            observation: vec![1.0],
+            reward: 1.0,
+            terminal: self.steps == 2 || *a == 0,
+            truncated: false,
+            info: StepInfo::default(),
+        })
+    }
+}
+
+/// GPOMDP's time-dependent baseline where the episodes' lengths depend on the actions. With
+/// pi_0 = p = logistic theta, J = 1 + (1 - p) and dJ/dtheta = -p (1 - p). Averaged over the
+/// episodes still running at t, the baseline would equal every running episode's reward (all
+/// pay 1), so each batch's estimate would be exactly 0; averaged over every episode, an
+/// ended one held at its last score sum with reward 0 (the padding), it keeps the gradient,
+/// up to the optimal baseline's bias of order 1/N.
+///
+/// Tolerance: the mean of B = 2000 batch estimates (N = 20) within 4 of their empirical
+/// standard errors plus 10 % of |dJ/dtheta| for that bias (measured: 7.8 % at N = 20, 1.7 %
+/// at N = 80, so shrinking as 1/N), and without the
+/// baseline (unbiased) within 4 standard errors. Fixed seed.
+#[test]
+fn gpomdp_keeps_the_gradient_when_the_length_depends_on_the_actions() {
+    let theta0 = 0.3;
+    let (n, batches) = (20, 2000);
+    let p = logistic(theta0);
+    let gradient = -p * (1.0 - p);
+    for baseline in [true, false] {
+        let mut settings = config(
+            GradientEstimator::Gpomdp,
+            n,
+            baseline,
+            StepSize::Plain { alpha: 1.0 },
+        );
+        settings.constants.max_steps = 2;
+        let policy = LinearSoftmax::new(2, 1).unwrap();
+        let mut learner =
+            PolicyGradient::new(policy, vec![theta0], settings.validate().unwrap()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let mut estimates = Vec::with_capacity(batches);
+        while estimates.len() < batches {
+            let record = learner
+                .run_episode(&mut LongerIfRight { steps: 0 }, &mut rng)
+                .unwrap();
+            if let Some(eta) = record.eta() {
+                estimates.push(eta[0]);
+                learner.set_theta(&[theta0]).unwrap();
+            }
+        }
+        let mean = estimates.iter().sum::<f64>() / batches as f64;
+        let variance =
+            estimates.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (batches - 1) as f64;
+        let error = (variance / batches as f64).sqrt();
+        let allowance = if baseline { 0.1 * gradient.abs() } else { 0.0 };
+        println!("baseline {baseline}: mean {mean:.5}, gradient {gradient:.5}, se {error:.1e}");
+        assert!(
+            (mean - gradient).abs() < 4.0 * error + allowance,
+            "baseline {baseline}: {mean} against {gradient} (se {error})"
+        );
+    }
+}
