@@ -1136,8 +1136,19 @@ mod tests {
     fn the_committed_claims_follow_from_their_per_run_tables() {
         let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/figures/results");
         let mut checked = 0;
-        for entry in std::fs::read_dir(&results).unwrap() {
-            let dir = entry.unwrap().path();
+        // The results' directories and theirs (the archive's ablations sit one level down).
+        let subdirectories = |dir: &Path| -> Vec<std::path::PathBuf> {
+            std::fs::read_dir(dir)
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.is_dir())
+                .collect()
+        };
+        let dirs: Vec<_> = subdirectories(&results)
+            .into_iter()
+            .flat_map(|d| std::iter::once(d.clone()).chain(subdirectories(&d)))
+            .collect();
+        for dir in dirs {
             let (claims_file, table_file) = (dir.join("claims.json"), dir.join(RUNS_CSV));
             if !(claims_file.is_file() && table_file.is_file()) {
                 continue;
@@ -1149,9 +1160,10 @@ mod tests {
             assert_eq!(recomputed, committed, "{}", claims_file.display());
             checked += 1;
         }
+        // sealed, the archive's five claims directories and the ablation of Table 4.
         assert!(
-            checked >= 1,
-            "no committed claims file with its per-run table"
+            checked >= 7,
+            "{checked} committed claims files with their per-run tables, expected at least 7"
         );
     }
 }
