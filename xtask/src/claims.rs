@@ -1160,10 +1160,10 @@ mod tests {
             assert_eq!(recomputed, committed, "{}", claims_file.display());
             checked += 1;
         }
-        // sealed, the archive's five claims directories and the ablation of Table 4.
+        // sealed, the archive's five claims directories and its three ablations.
         assert!(
-            checked >= 7,
-            "{checked} committed claims files with their per-run tables, expected at least 7"
+            checked >= 9,
+            "{checked} committed claims files with their per-run tables, expected at least 9"
         );
     }
 }
