@@ -28,10 +28,10 @@ use std::time::Instant;
 use lstdq::{RestartConvention, SolveOptions};
 use rand::Rng;
 
-use crate::learner::{LearnerState, apply_step, check_theta};
+use crate::learner::{LearnerState, check_theta};
 use crate::{
-    ConfigError, Environment, EpisodeRecord, Iteration, Learner, LearningConstants, NacError,
-    Policy, TrajectoryStore,
+    ConfigError, Environment, EpisodeRecord, Learner, LearningConstants, NacError, Policy,
+    TrajectoryStore,
 };
 use estimators::Workspace;
 
@@ -145,8 +145,8 @@ impl ValidPolicyGradientConfig {
 /// recompute the compatible features at theta, form the estimate g, step
 /// theta <- theta + f g with the factor f of [`StepSize::factor`](crate::StepSize::factor)
 /// (F the mean of phi~ phi~' over the batch's steps) and start a new batch. Episodes that end
-/// no batch return a record without iterations; the N-th has one [`Iteration::Stepped`], or
-/// [`Iteration::Held`] with theta unchanged when eNAC's system is singular or too
+/// no batch return a record without iterations; the N-th has one [`Iteration::Stepped`](crate::Iteration::Stepped), or
+/// [`Iteration::Held`](crate::Iteration::Held) with theta unchanged when eNAC's system is singular or too
 /// ill-conditioned or an estimate is not finite (a sum that overflowed f64).
 ///
 /// An episode ends at a terminal step, at a step the task truncates, or after T steps; all
@@ -261,18 +261,9 @@ impl<P: Policy> Learner for PolicyGradient<P> {
         let settings = self.config.get();
         // The target policy itself generates the episode. No estimator reads the start
         // weights; g_0 = 1 keeps the stored trajectory what on-NAC would store.
-        let mut record = self.state.collect_episode(
-            env,
-            rng,
-            None,
-            settings.constants.max_steps,
-            clock,
-            |trajectory| {
-                trajectory.start_weights.fill(0.0);
-                trajectory.start_weights[0] = 1.0;
-                Ok(())
-            },
-        )?;
+        let mut record =
+            self.state
+                .collect_on_policy(env, rng, settings.constants.max_steps, clock)?;
         self.gathered += 1;
         record.stored_trajectories = self.gathered;
         if self.gathered == settings.episodes_per_update {
@@ -285,20 +276,9 @@ impl<P: Policy> Learner for PolicyGradient<P> {
                 settings,
                 &self.config.solve,
             );
-            let iteration = match estimate {
-                Ok(gradient) => {
-                    let step_factor = settings.constants.step_size.factor(&gradient);
-                    apply_step(&mut self.state.theta, &gradient, step_factor, l, 0)?;
-                    Iteration::Stepped {
-                        gradient,
-                        step_factor,
-                    }
-                }
-                Err(failure) => Iteration::Held {
-                    block: 0..self.state.policy.parameter_dim(),
-                    failure,
-                },
-            };
+            let iteration = self
+                .state
+                .step_or_hold(estimate, &settings.constants.step_size, l)?;
             record.iterations.push(iteration);
         }
         record.theta = self.state.theta.clone();

@@ -9,8 +9,8 @@ use rand::Rng;
 
 use crate::collect::collect;
 use crate::{
-    Environment, EpisodeRecord, LearningConstants, NacError, NaturalGradient, Policy, Trajectory,
-    TrajectoryStore,
+    CriticFailure, Environment, EpisodeRecord, Iteration, LearningConstants, NacError,
+    NaturalGradient, Policy, StepSize, Trajectory, TrajectoryStore,
 };
 
 /// A policy-gradient learner driven one learning episode at a time: [`OffNac`](crate::OffNac)
@@ -154,6 +154,54 @@ impl<P: Policy> LearnerState<P> {
         self.episode += 1;
         record.stored_trajectories = self.store.len();
         Ok(record)
+    }
+}
+
+impl<P: Policy> LearnerState<P> {
+    /// An on-policy learning episode (on-NAC's and the episodic baselines'): the target
+    /// policy itself generates it, with the start weight g_0 = 1 and zero after, so that the
+    /// stored trajectory is what on-NAC stores ([`LearnerState::collect_episode`]).
+    pub(crate) fn collect_on_policy<E, R>(
+        &mut self,
+        env: &mut E,
+        rng: &mut R,
+        max_steps: usize,
+        clock: Instant,
+    ) -> Result<EpisodeRecord, NacError>
+    where
+        E: Environment<Observation = P::Observation, Action = P::Action>,
+        R: Rng,
+    {
+        self.collect_episode(env, rng, None, max_steps, clock, |trajectory| {
+            trajectory.start_weights.fill(0.0);
+            trajectory.start_weights[0] = 1.0;
+            Ok(())
+        })
+    }
+
+    /// Line 31 for a learner that updates the whole of theta: the step of `step_size` on an
+    /// estimate, or [`Iteration::Held`] over every parameter with theta unchanged where the
+    /// estimate failed. Only an update that would make theta non-finite is an error.
+    pub(crate) fn step_or_hold(
+        &mut self,
+        estimate: Result<NaturalGradient, impl Into<CriticFailure>>,
+        step_size: &StepSize,
+        episode: usize,
+    ) -> Result<Iteration, NacError> {
+        Ok(match estimate {
+            Ok(gradient) => {
+                let step_factor = step_size.factor(&gradient);
+                apply_step(&mut self.theta, &gradient, step_factor, episode, 0)?;
+                Iteration::Stepped {
+                    gradient,
+                    step_factor,
+                }
+            }
+            Err(failure) => Iteration::Held {
+                block: 0..self.policy.parameter_dim(),
+                failure: failure.into(),
+            },
+        })
     }
 }
 

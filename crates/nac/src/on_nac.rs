@@ -7,12 +7,12 @@ use lstdq::{AdvantageTrajectory, LstdError, Statistics, StatisticsBuilder};
 use rand::Rng;
 
 use crate::estimate::{fisher_quadratic, scaled_solve};
-use crate::learner::{LearnerState, apply_step, check_theta, learner_state_accessors};
+use crate::learner::{LearnerState, check_theta, learner_state_accessors};
 use crate::norm::euclidean_norm;
 use crate::record::saturated_log_probability;
 use crate::{
-    Environment, EpisodeRecord, Iteration, Learner, LearningConstants, NacError, NaturalGradient,
-    Policy, TrajectoryStore, ValidOnNacConfig,
+    Environment, EpisodeRecord, Learner, LearningConstants, NacError, NaturalGradient, Policy,
+    TrajectoryStore, ValidOnNacConfig,
 };
 
 /// On-NAC: LSTD-Q(lambda) on samples of the current policy only, one update per episode.
@@ -144,7 +144,7 @@ impl<P: Policy> Learner for OnNac<P> {
     type Policy = P;
 
     /// One episode: collect with pi_theta, update the forgetful statistics, solve, step. A
-    /// critic failure is recorded as [`Iteration::Held`] and theta stays.
+    /// critic failure is recorded as [`Iteration::Held`](crate::Iteration::Held) and theta stays.
     fn run_episode<E, R>(&mut self, env: &mut E, rng: &mut R) -> Result<EpisodeRecord, NacError>
     where
         E: Environment<Observation = P::Observation, Action = P::Action>,
@@ -153,33 +153,13 @@ impl<P: Policy> Learner for OnNac<P> {
         let l = self.state.episode;
         let clock = Instant::now();
         // The target policy itself generates the episode, from g_0 = 1.
-        let mut record = self.state.collect_episode(
-            env,
-            rng,
-            None,
-            self.config.get().constants.max_steps,
-            clock,
-            |trajectory| {
-                trajectory.start_weights.fill(0.0);
-                trajectory.start_weights[0] = 1.0;
-                Ok(())
-            },
-        )?;
-
-        let iteration = match self.solve_newest() {
-            Ok(gradient) => {
-                let step_factor = self.config.get().constants.step_size.factor(&gradient);
-                apply_step(&mut self.state.theta, &gradient, step_factor, l, 0)?;
-                Iteration::Stepped {
-                    gradient,
-                    step_factor,
-                }
-            }
-            Err(error) => Iteration::Held {
-                block: 0..self.state.policy.parameter_dim(),
-                failure: error.into(),
-            },
-        };
+        let mut record =
+            self.state
+                .collect_on_policy(env, rng, self.config.get().constants.max_steps, clock)?;
+        let estimate = self.solve_newest();
+        let iteration =
+            self.state
+                .step_or_hold(estimate, &self.config.get().constants.step_size, l)?;
         record.iterations.push(iteration);
         record.theta = self.state.theta.clone();
         Ok(record)

@@ -537,17 +537,7 @@ mod tests {
                     *e += p * g;
                 }
             }
-            let mut pairs = [0.0; 3];
-            for first in &all {
-                for second in &all {
-                    let p =
-                        probability(&policy, &THETA, first) * probability(&policy, &THETA, second);
-                    let g = estimate(&mut workspace, &policy, &THETA, &[first, second], &settings);
-                    for (e, g) in pairs.iter_mut().zip(g) {
-                        *e += p * g;
-                    }
-                }
-            }
+            let pairs = expectation_over_pairs(&mut workspace, &policy, &all, &settings);
             for k in 0..3 {
                 assert!(
                     (single[k] - exact[k]).abs() < 1e-9,
@@ -565,6 +555,27 @@ mod tests {
         }
     }
 
+    /// E[g] over batches of two episodes, by enumerating every ordered pair of paths with its
+    /// probability.
+    fn expectation_over_pairs(
+        workspace: &mut Workspace,
+        policy: &LinearSoftmax,
+        all: &[Path],
+        settings: &PolicyGradientConfig,
+    ) -> [f64; 3] {
+        let mut pairs = [0.0; 3];
+        for first in all {
+            for second in all {
+                let p = probability(policy, &THETA, first) * probability(policy, &THETA, second);
+                let g = estimate(workspace, policy, &THETA, &[first, second], settings);
+                for (e, g) in pairs.iter_mut().zip(g) {
+                    *e += p * g;
+                }
+            }
+        }
+        pairs
+    }
+
     /// The optimal baselines are computed from the episodes they are applied to, so for a
     /// finite batch their estimate is biased: at N = 2 the exact E[g] misses grad J by more
     /// than 1e-3 in some coordinate (which is why `baseline: false` exists for the
@@ -578,17 +589,7 @@ mod tests {
         let mut workspace = Workspace::default();
         for estimator in [GradientEstimator::Reinforce, GradientEstimator::Gpomdp] {
             let settings = settings(estimator, true);
-            let mut pairs = [0.0; 3];
-            for first in &all {
-                for second in &all {
-                    let p =
-                        probability(&policy, &THETA, first) * probability(&policy, &THETA, second);
-                    let g = estimate(&mut workspace, &policy, &THETA, &[first, second], &settings);
-                    for (e, g) in pairs.iter_mut().zip(g) {
-                        *e += p * g;
-                    }
-                }
-            }
+            let pairs = expectation_over_pairs(&mut workspace, &policy, &all, &settings);
             let bias = (0..3)
                 .map(|k| (pairs[k] - exact[k]).abs())
                 .fold(0.0, f64::max);
