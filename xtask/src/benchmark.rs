@@ -20,7 +20,8 @@ use bench_tasks::experiments::benchmark::{
     BENCHMARK_SEALED_MASTER_SEED, MethodSummary, TaskVerdict, family_verdicts, read_csv, summarise,
 };
 use bench_tasks::experiments::verdict::VerdictRule;
-use bench_tasks::statistics::Interval;
+
+use crate::claims::{interval_text, steps_text};
 
 /// The arguments of `cargo xtask benchmark`.
 #[derive(clap::Args, Debug)]
@@ -68,11 +69,6 @@ pub struct BenchmarkArgs {
     steps_scale: f64,
 }
 
-fn steps_text(i: &Interval) -> String {
-    let k = |v: f64| format!("{:.1}k", v / 1000.0);
-    format!("{} [{}, {}]", k(i.estimate), k(i.low), k(i.high))
-}
-
 /// A task's summary as a markdown table.
 pub fn markdown(task: &str, summaries: &[MethodSummary]) -> String {
     let mut md = format!(
@@ -86,13 +82,11 @@ pub fn markdown(task: &str, summaries: &[MethodSummary]) -> String {
             s.reached,
             s.reached_share.low,
             s.reached_share.high,
-            steps_text(&s.mean_steps),
-            steps_text(&s.iqm_steps),
+            steps_text(&Some(s.mean_steps)),
+            steps_text(&Some(s.iqm_steps)),
             s.final_return,
             s.seconds,
-            s.p_off_nac_better
-                .map(|p| format!("{:.2} [{:.2}, {:.2}]", p.estimate, p.low, p.high))
-                .unwrap_or_else(|| "-".into())
+            interval_text(&s.p_off_nac_better, 2)
         );
     }
     md
@@ -115,12 +109,10 @@ pub fn family_markdown(verdicts: &[TaskVerdict]) -> String {
             None => j.verdict.name().to_string(),
         };
         md += &format!(
-            "| {} | {} | {:.2} [{:.2}, {:.2}] | [{:.2}, {:.2}] | {:.4} | {} | {} |\n",
+            "| {} | {} | {} | [{:.2}, {:.2}] | {:.4} | {} | {} |\n",
             v.task,
             v.best_baseline,
-            j.interval.estimate,
-            j.interval.low,
-            j.interval.high,
+            interval_text(&Some(j.interval), 2),
             j.simultaneous.low,
             j.simultaneous.high,
             j.p_difference_holm,

@@ -28,7 +28,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::table::{TableError, reader_with_header};
+use super::table::{TableError, pairing_of_seeds, reader_with_header};
 use super::verdict::{Comparison, Judgement, VerdictRule, judge};
 use crate::statistics::{
     Bootstrap, Interval, Pairing, StatisticsError, interquartile_mean, mean,
@@ -173,33 +173,16 @@ pub struct MethodSummary {
 /// The summary of one task's rows, one entry per method in name order; `seed` seeds the
 /// bootstrap.
 pub fn summarise(rows: &[BenchmarkRow], seed: u64) -> Result<Vec<MethodSummary>, StatisticsError> {
-    let mut by_method: BTreeMap<&str, Vec<&BenchmarkRow>> = BTreeMap::new();
-    for r in rows {
-        by_method.entry(&r.method).or_default().push(r);
-    }
-    for runs in by_method.values_mut() {
-        runs.sort_by_key(|r| r.seed);
-    }
+    let by_method = runs_by_method(rows);
     let bootstrap = Bootstrap::new(2000, 0.95)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let reference = by_method.get(REFERENCE).cloned();
+    let reference = by_method.get(REFERENCE);
     let mut out = Vec::new();
     for (method, runs) in &by_method {
         let steps: Vec<f64> = runs.iter().map(|r| r.steps_or_budget()).collect();
         let reached = runs.iter().filter(|r| r.reached).count();
-        let p = match &reference {
-            Some(off) if *method != REFERENCE => {
-                let x: Vec<f64> = off.iter().map(|r| r.score()).collect();
-                let y: Vec<f64> = runs.iter().map(|r| r.score()).collect();
-                let paired =
-                    x.len() == y.len() && off.iter().zip(runs).all(|(a, b)| a.seed == b.seed);
-                let pairing = if paired {
-                    Pairing::Paired
-                } else {
-                    Pairing::Independent
-                };
-                Some(probability_of_improvement_interval(&x, &y, pairing, 0.95)?)
-            }
+        let p = match reference {
+            Some(off) if *method != REFERENCE => Some(p_reference_better(off, runs)?),
             _ => None,
         };
         out.push(MethodSummary {
@@ -215,6 +198,44 @@ pub fn summarise(rows: &[BenchmarkRow], seed: u64) -> Result<Vec<MethodSummary>,
         });
     }
     Ok(out)
+}
+
+/// Each method's runs, sorted by seed (so that run i of two methods pairs where their seeds
+/// agree).
+fn runs_by_method(rows: &[BenchmarkRow]) -> BTreeMap<&str, Vec<&BenchmarkRow>> {
+    let mut by_method: BTreeMap<&str, Vec<&BenchmarkRow>> = BTreeMap::new();
+    for r in rows {
+        by_method.entry(&r.method).or_default().push(r);
+    }
+    for runs in by_method.values_mut() {
+        runs.sort_by_key(|r| r.seed);
+    }
+    by_method
+}
+
+/// The scores of the reference's runs and another method's, and how they pair: the samples
+/// of P(off-NAC better).
+fn comparison_samples(
+    reference: &[&BenchmarkRow],
+    other: &[&BenchmarkRow],
+) -> (Vec<f64>, Vec<f64>, Pairing) {
+    (
+        reference.iter().map(|r| r.score()).collect(),
+        other.iter().map(|r| r.score()).collect(),
+        pairing_of_seeds(
+            reference.iter().map(|r| r.seed),
+            other.iter().map(|r| r.seed),
+        ),
+    )
+}
+
+/// P(off-NAC better than `other`), the 95 % score interval.
+fn p_reference_better(
+    reference: &[&BenchmarkRow],
+    other: &[&BenchmarkRow],
+) -> Result<Interval, StatisticsError> {
+    let (x, y, pairing) = comparison_samples(reference, other);
+    probability_of_improvement_interval(&x, &y, pairing, 0.95)
 }
 
 /// The on-policy gradient baselines of the protocol's goal: off-NAC is to be ahead of every
@@ -272,43 +293,31 @@ pub fn family_verdicts(
         if task == CRANK_TASK {
             continue;
         }
-        let summaries = summarise(rows, 0)?;
-        let scores = |method: &str| -> Vec<(u64, f64)> {
-            let mut v: Vec<(u64, f64)> = rows
-                .iter()
-                .filter(|r| r.method == method)
-                .map(|r| (r.seed, r.score()))
-                .collect();
-            v.sort_by_key(|(seed, _)| *seed);
-            v
-        };
-        let Some(best) = summaries
-            .iter()
-            .filter_map(|s| s.p_off_nac_better.map(|p| (p.estimate, s)))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, s)| s.method.clone())
-        else {
+        let by_method = runs_by_method(rows);
+        let Some(off) = by_method.get(REFERENCE) else {
             continue;
         };
-        let x = scores(REFERENCE);
-        let y = scores(&best);
-        let paired = x.len() == y.len() && x.iter().zip(&y).all(|(a, b)| a.0 == b.0);
-        let not_ahead_of = summaries
-            .iter()
-            .filter(|s| ON_POLICY_BASELINES.contains(&s.method.as_str()))
-            .filter(|s| s.p_off_nac_better.is_some_and(|p| p.low <= 0.5))
-            .map(|s| s.method.clone())
-            .collect();
+        let mut best: Option<(f64, &str)> = None;
+        let mut not_ahead_of = Vec::new();
+        for (method, runs) in by_method.iter().filter(|(m, _)| **m != REFERENCE) {
+            let p = p_reference_better(off, runs)?;
+            if best.is_none_or(|(estimate, _)| p.estimate < estimate) {
+                best = Some((p.estimate, method));
+            }
+            if ON_POLICY_BASELINES.contains(method) && p.low <= 0.5 {
+                not_ahead_of.push(method.to_string());
+            }
+        }
+        let Some((_, best)) = best else {
+            continue;
+        };
+        let (x, y, pairing) = comparison_samples(off, &by_method[best]);
         entries.push(Entry {
             task: task.clone(),
-            baseline: best,
-            x: x.into_iter().map(|(_, v)| v).collect(),
-            y: y.into_iter().map(|(_, v)| v).collect(),
-            pairing: if paired {
-                Pairing::Paired
-            } else {
-                Pairing::Independent
-            },
+            baseline: best.to_string(),
+            x,
+            y,
+            pairing,
             not_ahead_of,
         });
     }

@@ -387,8 +387,15 @@ pub fn scores(x: &[&RunRow], y: &[&RunRow], reading: Reading) -> (Vec<f64>, Vec<
 /// same seed for every i (the experiments draw a run's seed from the master seed and the run
 /// index, not the method), otherwise [`Pairing::Independent`].
 pub fn pairing(x: &[&RunRow], y: &[&RunRow]) -> Pairing {
-    let paired = x.len() == y.len() && x.iter().zip(y).all(|(a, b)| a.seed == b.seed);
-    if paired {
+    pairing_of_seeds(x.iter().map(|r| r.seed), y.iter().map(|r| r.seed))
+}
+
+/// [`Pairing::Paired`] where the two runs' seeds are equal in order, one for one.
+pub(crate) fn pairing_of_seeds(
+    x: impl ExactSizeIterator<Item = u64>,
+    y: impl ExactSizeIterator<Item = u64>,
+) -> Pairing {
+    if x.len() == y.len() && x.zip(y).all(|(a, b)| a == b) {
         Pairing::Paired
     } else {
         Pairing::Independent
