@@ -57,13 +57,8 @@ if ! "$PYTHON" -c 'import sys; sys.exit(not ((3, 10) <= sys.version_info[:2] <= 
     exit 1
 fi
 
-# A venv made by another interpreter (or half made) is made anew.
-if ! "$VENV/bin/python" -c 'import sys' >/dev/null 2>&1 \
-    || [ "$("$VENV/bin/python" -c 'import sys; print(sys.version_info[:2])')" \
-         != "$("$PYTHON" -c 'import sys; print(sys.version_info[:2])')" ]; then
-    rm -rf "$VENV"
-    "$PYTHON" -m venv "$VENV"
-fi
+. scripts/venv.sh
+fresh_venv "$PYTHON" "$VENV"
 PY="$VENV/bin/python"
 
 STAMP="$VENV/.peers-pins.sha256"

@@ -17,13 +17,8 @@ if ! "$PYTHON" -c 'import sys; sys.exit(sys.version_info < (3, 11))'; then
     exit 1
 fi
 
-# A venv made by another interpreter (or half made) is made anew.
-if ! "$VENV/bin/python" -c 'import sys' >/dev/null 2>&1 \
-    || [ "$("$VENV/bin/python" -c 'import sys; print(sys.version_info[:2])')" \
-         != "$("$PYTHON" -c 'import sys; print(sys.version_info[:2])')" ]; then
-    rm -rf "$VENV"
-    "$PYTHON" -m venv "$VENV"
-fi
+. scripts/venv.sh
+fresh_venv "$PYTHON" "$VENV"
 export VIRTUAL_ENV="$PWD/$VENV"
 export PATH="$VIRTUAL_ENV/bin:$PATH"
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import hashlib
 import json
 import math
@@ -62,9 +63,6 @@ class Task:
     steps: int
     eval_every: int
     features: dict[str, Any]
-    #: The box the observation is clipped to and the map works on (None: the space's own).
-    low: tuple[float, ...] | None = None
-    high: tuple[float, ...] | None = None
     #: The crank course: episodes of the paper's protocol instead of steps.
     paper_episodes: int = 0
 
@@ -73,16 +71,19 @@ class Task:
 #: linear features where a linear policy can solve the task, a coupled Fourier basis of order
 #: 3 where it cannot (the mountain cars need the sign of the velocity against the position,
 #: Pendulum a swing-up).
+#: A Gymnasium task's threshold and observation box are the shared protocol's
+#: (``peers.TASKS``, ``peers.task_box``).
+def _gymnasium(name: str, steps: int, eval_every: int, features: dict[str, Any]) -> Task:
+    return Task(name, peers.TASKS[name], steps, eval_every, features)
+
+
 TASKS: dict[str, Task] = {
-    "CartPole-v1": Task(
-        "CartPole-v1", 475.0, 100_000, 1_000, {"name": "linear"},
-        (-2.4, -3.0, -0.21, -3.5), (2.4, 3.0, 0.21, 3.5),
-    ),
-    "Acrobot-v1": Task("Acrobot-v1", -100.0, 100_000, 2_000, {"name": "linear"}),
-    "MountainCar-v0": Task("MountainCar-v0", -110.0, 200_000, 5_000, {"name": "fourier", "order": 3}),
-    "Pendulum-v1": Task("Pendulum-v1", -200.0, 200_000, 5_000, {"name": "fourier", "order": 3}),
-    "MountainCarContinuous-v0": Task(
-        "MountainCarContinuous-v0", 90.0, 200_000, 5_000, {"name": "fourier", "order": 3}
+    "CartPole-v1": _gymnasium("CartPole-v1", 100_000, 1_000, {"name": "linear"}),
+    "Acrobot-v1": _gymnasium("Acrobot-v1", 100_000, 2_000, {"name": "linear"}),
+    "MountainCar-v0": _gymnasium("MountainCar-v0", 200_000, 5_000, {"name": "fourier", "order": 3}),
+    "Pendulum-v1": _gymnasium("Pendulum-v1", 200_000, 5_000, {"name": "fourier", "order": 3}),
+    "MountainCarContinuous-v0": _gymnasium(
+        "MountainCarContinuous-v0", 200_000, 5_000, {"name": "fourier", "order": 3}
     ),
     # Table 1's task and policy: the four-parameter flat CPG policy on the crank course, with
     # the paper's continuation of episodes; budget 100 learning episodes.
@@ -149,13 +150,6 @@ def run_seed(master_seed: int, task: str, run: int) -> int:
 # Environments and features
 
 
-def task_bounds(task: Task) -> tuple[np.ndarray, np.ndarray]:
-    if task.low is not None:
-        return np.array(task.low), np.array(task.high)
-    space = gym.make(task.name).observation_space
-    return np.asarray(space.low, dtype=np.float64), np.asarray(space.high, dtype=np.float64)
-
-
 class FixedBox(gym.ObservationWrapper):
     """The observation clipped to the task's fixed box, which becomes its observation space."""
 
@@ -169,15 +163,10 @@ class FixedBox(gym.ObservationWrapper):
 
 
 def make_env(task: Task) -> gym.Env:
-    low, high = task_bounds(task)
+    """The task's environment with its observation clipped to the protocol's box, which the
+    project's agents take as their observation space (``normalise=False``)."""
+    low, high = peers.task_box(task.name)
     return FixedBox(gym.make(task.name), low, high)
-
-
-def feature_map(task: Task):
-    from offnac.features import FeatureMap
-
-    low, high = task_bounds(task)
-    return FeatureMap(task.features, low, high)
 
 
 # --------------------------------------------------------------------------------------------
@@ -394,7 +383,9 @@ def run_one(spec: RunSpec) -> str:
     return spec.path
 
 
+@functools.lru_cache(maxsize=1)
 def revision() -> str:
+    """The code revision, read once per process (the tree does not change under a run)."""
     try:
         rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"],
                              capture_output=True, text=True, check=True).stdout.strip()

@@ -15,6 +15,7 @@ are written with the numbers. This is a benchmark script, not a test.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         peer_settings = benchmark.GRIDS["mushroom-enac"][0]
         for r in range(args.rounds):
             seed = benchmark.run_seed(1, task_name, r)
-            ours = benchmark.run_ours(task.__class__(**{**task.__dict__, "eval_every": args.steps}),
+            ours = benchmark.run_ours(dataclasses.replace(task, eval_every=args.steps),
                                       "off-nac", seed, ours_settings, args.steps)
             peer = peers.run_mushroom(task_name, "enac", seed, args.steps, args.steps,
                                       features=task.features, optimizer=peer_settings["optimizer"],

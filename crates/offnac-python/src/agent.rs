@@ -551,7 +551,7 @@ impl NativeAgent {
             )));
         };
         check_names(constants, method)?;
-        let (settings, start, _) = paper_start("off-nac", seed, "tuned")?;
+        let (settings, start) = paper_settings("off-nac", seed, "tuned")?;
         let mut shared = learning_constants(constants)?;
         let paper = settings.constants();
         if constants.get_item("gamma")?.is_none() {
@@ -1152,13 +1152,9 @@ fn record_dict<'py>(
     Ok(d)
 }
 
-/// The settings, the run start and the learner of run `seed` of `method` under `profile`, as
-/// `bench_tasks::experiments::run` builds them, for the four-parameter flat CPG policy.
-fn paper_start(
-    method: &str,
-    seed: u64,
-    profile: &str,
-) -> PyResult<(MethodSettings, RunStart, Inner)> {
+/// The settings and the run start of run `seed` of `method` under `profile`, which must use
+/// the four-parameter flat CPG policy.
+fn paper_settings(method: &str, seed: u64, profile: &str) -> PyResult<(MethodSettings, RunStart)> {
     let method_value = Method::from_name(method).ok_or_else(|| {
         PyValueError::new_err(format!(
             "unknown method {method:?} (for example \"off-nac\")"
@@ -1173,6 +1169,17 @@ fn paper_start(
         )));
     }
     let start = run_start(&settings, seed).map_err(value_error)?;
+    Ok((settings, start))
+}
+
+/// The settings, the run start and the learner of run `seed` of `method` under `profile`, as
+/// `bench_tasks::experiments::run` builds them, for the four-parameter flat CPG policy.
+fn paper_start(
+    method: &str,
+    seed: u64,
+    profile: &str,
+) -> PyResult<(MethodSettings, RunStart, Inner)> {
+    let (settings, start) = paper_settings(method, seed, profile)?;
     let policy = FlatCpgPolicy::four();
     let theta0 = start.theta0.clone();
     let inner = match &settings.learner {
