@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from offnac.agents import ENAC, GPOMDP, OffNAC, Reinforce
+from offnac.agents import ENAC, GPOMDP, Reinforce
 from offnac.features import FeatureMap
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -87,10 +87,20 @@ def test_the_feature_map_is_the_agents_own() -> None:
         phi(np.array([1.0]))
     with pytest.raises(ValueError):
         FeatureMap("linear", low=[0.0], high=[0.0])
-    # The agent with normalise=False over the same box sees the same features: its greedy
-    # action at theta = 0 ties, and a theta on the features moves it as the map says.
-    env = gym.make("CartPole-v1")
-    assert OffNAC(env, normalise=True).predict(np.zeros(4), deterministic=True)[0] in (0, 1)
+    # An agent with normalise=False over the observation space sees the same features: its
+    # greedy action is the argmax of theta_a' phi(obs) over the actions, the last one's logit
+    # being 0 (the softmax's reference), with phi this map over the same box.
+    env = gym.make("MountainCar-v0")
+    space = env.observation_space
+    phi = FeatureMap("fourier", low=space.low, high=space.high)
+    agent = Reinforce(env, features="fourier", normalise=False, seed=0)
+    rng = np.random.default_rng(4)
+    theta = rng.normal(size=2 * phi.dim)
+    agent._native.set_theta(theta.tolist())
+    for _ in range(50):
+        obs = rng.uniform(space.low, space.high)
+        logits = np.append(theta.reshape(2, phi.dim) @ phi(obs), 0.0)
+        assert agent.predict(obs, deterministic=True)[0] == int(np.argmax(logits))
 
 
 def _bench_module():
